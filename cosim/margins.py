@@ -62,10 +62,15 @@ with the attitude loop analysed here (McRuer and Krendel 1974, multiloop structu
 loops close at a fraction of the inner loop's crossover). A closed-loop pole is counted as
 such a plant mode (reported in ``plant_own_unstable_poles``, not held against the pilot) when
 its nearest open-loop plant pole is unstable and within :data:`PLANT_POLE_RADIUS` (50 %) of
-that pole's modulus, and it lies below half the crossover frequency, or when it is within
+that pole's modulus, and it lies below half the crossover frequency; or when it lies between
+that unstable pole ``p`` and a right-half-plane plant zero ``z`` (no further from either than
+they are from each other, ``|s - p| <= |z - p|`` and ``|s - z| <= |z - p|``): the root-locus
+branch that leaves ``p`` ends on ``z``, so raising or lowering this loop's gain only slides the
+pole between two right-half-plane points and no pilot of this structure stabilises it (the 20 kt pair: the least unstable pilot within the
+bounds, above, leaves it at +0.033 1/s, next to the zero's +0.036); or when it is within
 :data:`UNMOVED_RADIUS` (5 %) of an unstable plant pole at any frequency (the loop left it where
-it was); a pole the loop moved near the crossover, or further than that from the plant's (as
-the 20 kt pair under a pilot who keeps 30 deg), is the pilot loop's.
+it was). A pole the loop moved near the crossover, or away from the plant's slow pole-zero
+region (a pilot-induced oscillation), is the pilot loop's.
 
 Example
 -------
@@ -157,6 +162,11 @@ class PlantResponse:
     def plant_poles(self):
         """The open-loop plant poles (1/s) of the plant data (an empty array when measured)."""
         return np.roots(self.record["den"]) if self.record is not None else np.array([], dtype=complex)
+
+    @cached_property
+    def plant_zeros(self):
+        """The plant zeros (1/s) of the plant data (an empty array when measured)."""
+        return np.roots(self.record["num"]) if self.record is not None else np.array([], dtype=complex)
 
 
 def loop_margins(omega_rad_s, L):
@@ -329,21 +339,40 @@ def pilot_loop_max_real(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crossover_r
     if plant_response.record is None:
         return math.nan
     cl = loop_poles(plant_response.record, Kp, TL_s, TI_s, tau_s, TN_s)
-    pilot, _ = classify_poles(cl, plant_response.plant_poles, crossover_rad_s)
+    pilot, _ = classify_poles(cl, plant_response.plant_poles, crossover_rad_s, plant_response.plant_zeros)
     return float(np.max(pilot.real)) if pilot.size else -math.inf
 
 
-def classify_poles(closed_loop_poles, plant_poles, crossover_rad_s):
+def classify_poles(closed_loop_poles, plant_poles, crossover_rad_s, plant_zeros=()):
     """Split closed-loop poles (1/s) into the pilot loop's and the plant's own.
+
+    Parameters
+    ----------
+    closed_loop_poles, plant_poles : array_like of complex
+        The pilot loop's closed-loop poles and the open-loop plant poles (1/s).
+    crossover_rad_s : float
+        The loop's gain crossover (rad/s); NaN or None for none.
+    plant_zeros : array_like of complex, optional
+        The plant zeros (1/s): a pole held between an unstable plant pole and a
+        right-half-plane zero is the plant's own (see the module docstring).
 
     Returns
     -------
     (numpy.ndarray, numpy.ndarray)
         The pilot loop's poles and the plant's own (see the module docstring for the rule).
+
+    Example
+    -------
+    >>> pilot, own = classify_poles([0.06 + 0.30j, -2.0], [0.217 + 0.16j, -0.37], 1.5,
+    ...                             [0.036 + 0.434j])
+    >>> own, pilot
+    (array([0.06+0.3j]), array([-2.+0.j]))
     """
     cl = np.asarray(closed_loop_poles, dtype=complex)
     ol = np.asarray(plant_poles, dtype=complex)
+    zr = np.asarray(plant_zeros, dtype=complex)
     wc = crossover_rad_s if crossover_rad_s and math.isfinite(crossover_rad_s) else math.inf
+    rhp_zeros = zr[zr.real > 0.0]
     own = np.zeros(cl.size, dtype=bool)
     for i, p in enumerate(cl):
         if not ol.size:
@@ -353,8 +382,13 @@ def classify_poles(closed_loop_poles, plant_poles, crossover_rad_s):
         if ol[j].real < 0.0:
             continue
         # the plant's own: a pole the loop leaves where it was (within UNMOVED_RADIUS), or a
-        # slow one below half the crossover still near its open-loop place
-        own[i] = d[j] <= UNMOVED_RADIUS * abs(ol[j]) or (abs(p) < 0.5 * wc and d[j] <= PLANT_POLE_RADIUS * abs(ol[j]))
+        # slow one below half the crossover still near its open-loop place, or one on its way
+        # from that pole to a slow right-half-plane zero (the branch ends there: no gain of
+        # this loop takes it out of the right half plane)
+        gap = np.abs(rhp_zeros - ol[j])
+        held = bool(np.any((d[j] <= gap) & (np.abs(rhp_zeros - p) <= gap)))
+        own[i] = (d[j] <= UNMOVED_RADIUS * abs(ol[j]) or (abs(p) < 0.5 * wc and d[j] <= PLANT_POLE_RADIUS * abs(ol[j]))
+                  or held)
     return cl[~own], cl[own]
 
 
@@ -386,7 +420,7 @@ def loop_quality(parameters, plant_response):
 
         r = plant_response.record
         cl = closed_loop_poles(p, r["num"], r["den"], r["actuator_tau_s"], r["sign"])
-        pilot, own = classify_poles(cl, np.roots(r["den"]), m["crossover_rad_s"])
+        pilot, own = classify_poles(cl, plant_response.plant_poles, m["crossover_rad_s"], plant_response.plant_zeros)
         worst = float(np.max(pilot.real)) if pilot.size else -math.inf
         out["pilot_loop_max_real_1_per_s"] = worst
         out["plant_own_unstable_poles"] = _pole_text(own[own.real >= 0])

@@ -219,8 +219,11 @@ EXPLAIN = [
     "make a loop stable). It pays some tracking "
     "cost for a loop a pilot could actually fly. `loop_quality` says how good a pilot each estimate is: "
     "adequate (margins at or above the thresholds and a stable pilot loop), marginal (stable, below the "
-    "thresholds) or unstable. Slow unstable poles that the axis cannot move (the hover phugoid in roll "
-    "and yaw) are listed apart and do not count against the pilot.",
+    "thresholds) or unstable. Slow unstable poles that the attitude loop cannot move or stabilise are "
+    "listed apart and do not count against the pilot: the hover phugoid in roll and yaw, and in sideways "
+    "flight the lateral pair whose root locus runs from the plant's unstable pole to its right-half-plane "
+    "zero pair, so that no roll gain takes it to the left half plane (the pilot holds those modes with "
+    "his position loop, which the single-axis model leaves out).",
 ]
 def _bound_side(row, col):
     """``", on its upper bound"`` (or lower) when the row's active bounds hold ``col``, else ``""``."""

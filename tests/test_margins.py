@@ -188,50 +188,58 @@ def test_exact_delay_poles_agree_with_pade_10_and_with_the_nyquist_count(axis, s
         assert int(np.sum(exact.real > 0)) == _nyquist_unstable_count(rec, p)
 
 
-def test_margins_alone_do_not_make_the_sideways_roll_loop_stable(sideways_20kt_roll):
+@pytest.mark.parametrize("TL_s, TI_s", [(0.35, 0.925), (0.475, 0.1), (0.1, 0.1), (0.6, 1.2)])
+def test_the_sideways_pair_is_held_between_the_plant_pole_and_its_right_half_plane_zero(sideways_20kt_roll, TL_s, TI_s):
     # the plant has an unstable pair (+0.22 +- 0.16j) and a right-half-plane zero pair (+0.04 +-
-    # 0.43j) that no gain moves to the left: a pilot with 30 deg and 6 dB keeps a slow unstable pair
+    # 0.43j): the root locus (exact delay) from the pole runs to the zero over six decades of
+    # gain, inside the region classify_poles gives the plant, never into the left half plane
+    from cosim.margins import loop_poles
+
+    rec = sideways_20kt_roll
+    pr = PlantResponse.from_record(rec)
+    ol, zr = pr.plant_poles, pr.plant_zeros
+    p0 = ol[(ol.real > 0) & (ol.imag > 0)]
+    z = zr[(zr.real > 0) & (zr.imag > 0)]
+    assert p0.size == 1 and z.size == 1 and np.sum(ol.real > 0) == 2
+    p0, z = p0[0], z[0]
+    assert p0.real == pytest.approx(0.217, abs=0.01) and z.real == pytest.approx(0.036, abs=0.01)
+    s, track = p0, []
+    for k in np.logspace(-4, 2, 200):
+        cl = loop_poles(rec, k, TL_s, TI_s, 0.15, 0.1)
+        s = cl[np.argmin(np.abs(cl - s))]
+        track.append(s)
+    track = np.array(track)
+    assert track.real.min() > 0.02 and abs(track[-1] - z) < 0.01
+    _, own = classify_poles(track, ol, 5.0, zr)
+    assert own.size == track.size
+    # without the zero the rule would give the pilot the poles the gain moved far from the plant's
+    pilot, _ = classify_poles(track, ol, 5.0)
+    assert pilot.size > 0
+
+
+def test_no_pilot_within_the_bounds_stabilises_the_sideways_pair_and_the_attitude_loop_is_adequate(sideways_20kt_roll):
     from cosim.fit import MarginConstraints
+    from cosim.margins import loop_poles
     from cosim.settings import PilotSettings
 
     rec = sideways_20kt_roll
-    plant = np.roots(rec["den"])
-    assert np.sum(plant.real > 0) == 2 and np.max(plant.real) == pytest.approx(0.217, abs=0.01)
-    pr = PlantResponse.from_record(rec)
-    p = dict(Kp=0.134535, TL=0.35, TI=0.925, tau=0.15, TN=0.1)  # the margin estimate before stability was asked
-    q = loop_quality(p, pr)
-    assert q["phase_margin_deg"] >= 30.0 and q["gain_margin_dB"] >= 6.0 and q["loop_quality"] == "unstable"
-    limits = MarginConstraints(30.0, 6.0, pr)
-    values = limits.values([p["Kp"], p["TL"], p["TI"]], PilotSettings())
-    assert len(values) == 2 and min(values) >= 0.0  # SLSQP's constraints: the margins, met
-    assert limits.violation([p["Kp"], p["TL"], p["TI"]], PilotSettings()) == pytest.approx(100 * q["pilot_loop_max_real_1_per_s"], rel=1e-6)
-    assert limits.as_dict()["closed_loop_stable"] is True
-
-
-def test_no_pilot_within_the_bounds_stabilises_the_sideways_roll_loop(sideways_20kt_roll):
-    from cosim.fit import Bounds, MarginConstraints
-    from cosim.fit.constraints import best_reachable
-    from cosim.margins import pilot_loop_max_real, pilot_margins
-    from cosim.settings import PilotSettings
-
-    pr = PlantResponse.from_record(sideways_20kt_roll)
     pilot = PilotSettings()
     # an independent look: a grid over the bounds, the largest real part of every closed-loop pole
-    from cosim.margins import loop_poles
-
-    worst = min(float(np.max(loop_poles(sideways_20kt_roll, k, t, i, pilot.tau_s, pilot.TN_s).real))
+    worst = min(float(np.max(loop_poles(rec, k, t, i, pilot.tau_s, pilot.TN_s).real))
                 for k in np.linspace(0.1, 0.3, 7) for t in np.linspace(0.1, 0.6, 7) for i in np.linspace(0.1, 1.2, 7))
     assert worst > 0.02
-    b = best_reachable(MarginConstraints(30.0, 6.0, pr), Bounds(), pilot, points=7)
-    assert b["limited_by"] == "stability" and b["shortfall"] > 0.0
-    assert b["phase_margin_deg"] >= 30.0 - 1e-6 and b["gain_margin_dB"] >= 6.0 - 1e-6
-    m = pilot_margins(pr, b["Kp"], b["TL"], b["TI"], pilot.tau_s, pilot.TN_s)
-    assert b["pilot_loop_max_real_1_per_s"] == pytest.approx(
-        pilot_loop_max_real(pr, b["Kp"], b["TL"], b["TI"], pilot.tau_s, pilot.TN_s, m["crossover_rad_s"]))
-    assert 0.0 < b["pilot_loop_max_real_1_per_s"] < 0.0875  # less unstable than the margins alone leave it
-    s = b["best_stability"]
-    assert 0.02 < s["pilot_loop_max_real_1_per_s"] <= b["pilot_loop_max_real_1_per_s"]
-    assert s["pilot_loop_max_real_1_per_s"] == pytest.approx(worst, abs=0.01)
+    # a pilot with 30 deg and 6 dB holds the attitude loop; the pair is the plant's, reported
+    pr = PlantResponse.from_record(rec)
+    p = dict(Kp=0.134535, TL=0.35, TI=0.925, tau=0.15, TN=0.1)
+    q = loop_quality(p, pr)
+    assert q["phase_margin_deg"] >= 30.0 and q["gain_margin_dB"] >= 6.0 and q["loop_quality"] == "adequate"
+    assert q["pilot_loop_max_real_1_per_s"] < 0.0 and q["plant_own_unstable_poles"].startswith("+0.08")
+    limits = MarginConstraints(30.0, 6.0, pr)
+    values = limits.values([p["Kp"], p["TL"], p["TI"]], PilotSettings())
+    assert min(values) >= 0.0 and limits.violation([p["Kp"], p["TL"], p["TI"]], PilotSettings()) == 0.0
+    # a pilot-induced oscillation near the crossover stays the pilot's: the tracking estimate of
+    # side-step level 3 (5 kt) is unstable at +0.037 +- 2.47j
+    assert loop_quality(dict(Kp=0.3, TL=0.117764, TI=0.588067, tau=0.15, TN=0.1), pr)["loop_quality"] != "adequate"
 
 
 def test_a_measured_response_constrains_the_margins_only():
