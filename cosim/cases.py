@@ -22,7 +22,8 @@ import numpy as np
 from cosim.errors import CosimError
 
 __all__ = ["CaseRecord", "case_dir_name", "load_case", "load_cases", "collect_table", "TABLE_COLUMNS",
-           "STATUS_OK", "STATUS_INFEASIBLE", "METHODS", "parse_methods", "case_finished", "case_status", "CASE_FIGURES", "sensitivity_table", "SENSITIVITY_COLUMNS"]
+           "STATUS_OK", "STATUS_INFEASIBLE", "METHODS", "parse_methods", "case_finished", "case_status", "CASE_FIGURES", "sensitivity_table", "SENSITIVITY_COLUMNS",
+           "longest_first"]
 
 STATUS_OK = "ok"
 #: A ``margin`` estimate whose margins no pilot within the bounds keeps (issue 12).
@@ -216,3 +217,28 @@ def sensitivity_table(by_choice):
             row.update(mte=first.mte, level=first.level, trim_choice=choice)
             rows.append(row)
     return pd.DataFrame(rows, columns=SENSITIVITY_COLUMNS)
+
+
+def longest_first(cases):
+    """The cases ``(mte, level)`` in the order a pool of workers finishes them soonest: the
+    longest manoeuvre first (Graham's longest-processing-time rule, "Bounds on multiprocessing
+    timing anomalies", SIAM J. Appl. Math. 17, 1969), equal lengths in the given order.
+
+    A case's work grows with its command's duration (simulations of it in every box), so the
+    slalom level 3 (74 s) starts first and no long case is left to run alone at the end. The
+    order changes nothing in a case's results; the table keeps the study's order.
+
+    Example
+    -------
+    >>> longest_first([("hover-turn", 1), ("slalom", 3), ("quick-hop", 1)])
+    [('slalom', 3), ('quick-hop', 1), ('hover-turn', 1)]
+    """
+    from cosim import mte
+
+    def duration_s(case):
+        try:
+            return float(mte.path(*case).duration_s)
+        except CosimError:
+            return 0.0
+
+    return sorted(cases, key=lambda case: -duration_s(case))

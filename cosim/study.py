@@ -18,13 +18,12 @@ For each case (an MTE at a level), in its own folder:
    margin >= 30 deg and gain margin >= 6 dB by default, on the plant data's exact-delay
    response), method ``margin``, in ``margin/``; a case where no pilot within the bounds keeps
    them has status ``infeasible`` and reports the best reachable margin;
-7. the cost landscape over Kp and TL with the stability boundary and both optima
-   (``landscape.png``, :mod:`cosim.landscape`);
+7. the cost landscape over Kp, TL, the stability boundary, both optima (``landscape.png``);
 8. ``case.json``, written last: its presence means the case is finished (the ``margin`` row
    inside it).
 
-Cases run in separate processes, so an FMU that crashes its process fails that case only. A
-study that is stopped keeps its finished cases; ``resume=True`` skips them. At the end every
+Cases run in separate processes, longest first, so an FMU that crashes its process fails that
+case only. A stopped study keeps its finished cases; ``resume=True`` skips them. At the end every
 case comes back from its folder as a :class:`cosim.cases.CaseRecord` (finished now or in an
 earlier run alike), and the table (``table.csv``, ``table.md``), the figures and
 ``report.md``/``report.html`` are made from those records: the report reads no case file.
@@ -44,7 +43,7 @@ from functools import partial
 from pathlib import Path
 
 from cosim.cases import (METHODS, STATUS_INFEASIBLE, STATUS_OK, case_dir_name, case_finished, case_status, collect_table,
-                         load_cases, parse_methods, sensitivity_table)
+                         load_cases, longest_first, parse_methods, sensitivity_table)
 from cosim.errors import CosimError
 from cosim.executor import CRASHED, HUNG, STOPPED, run_jobs
 from cosim.fit.bounds import Bounds
@@ -397,6 +396,7 @@ def _run_cases(todo, out, options, workers, scheduler, progress, done, total, ti
 
         sim_timeout_s = default_sim_timeout(round(120.0 / options.pilot.step_s))
     deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
+    todo = longest_first(todo)
     if scheduler is None and todo:
         preload(options.engine)
     # the cases' temporary files (their FMUs' extraction) go where this removes them, even
