@@ -285,3 +285,24 @@ def test_a_box_no_pilot_of_which_keeps_the_margins_is_not_searched():
     limits = MarginConstraints(30.0, 6.0, PlantResponse.from_record(_record("roll")))
     assert limits.box_best_slack([[0.1, 0.15], [0.225, 0.35], [0.1, 0.375]], PilotSettings()) > 0.0
     assert limits.box_best_slack([[0.25, 0.3], [0.1, 0.225], [0.925, 1.2]], PilotSettings()) < SCREEN_SLACK
+
+
+def test_a_box_whose_slsqp_ends_past_a_margin_jump_keeps_the_best_feasible_point_it_visited(sideways_20kt_roll):
+    # at 20 kt sideways a new gain crossover appears near 0.24 rad/s as Kp rises past ~0.135:
+    # the phase margin jumps from +64 to -36 deg, and SLSQP can end on the far side
+    from types import SimpleNamespace
+
+    from cosim.fit import MarginConstraints
+    from cosim.fit.objective import best_feasible_visited
+    from cosim.settings import PilotSettings
+
+    limits = MarginConstraints(30.0, 6.0, PlantResponse.from_record(sideways_20kt_roll))
+    pilot = PilotSettings()
+    box = [[0.1, 0.15], [0.35, 0.475], [0.1, 0.375]]
+    end, centre, good = (0.15, 0.35, 0.212), (0.125, 0.4125, 0.2375), (0.13, 0.37, 0.1)
+    assert limits.violation(list(end), pilot) > 30.0  # the jump: tens of degrees short
+    assert limits.violation(list(centre), pilot) == 0.0 and limits.violation(list(good), pilot) == 0.0
+    outside = (0.2, 0.4, 0.2)
+    visited = SimpleNamespace(cache={end: 140.0, centre: 182.0, good: 150.0, outside: 90.0})
+    assert best_feasible_visited(visited, limits, pilot, box) == ([0.13, 0.37, 0.1], 150.0)
+    assert best_feasible_visited(SimpleNamespace(cache={end: 140.0}), limits, pilot, box) is None

@@ -304,6 +304,24 @@ class Objective:
         return self.cache[key]
 
 
+def best_feasible_visited(objective, limits, pilot, box):
+    """``(x, cost)`` of the lowest-cost point ``objective`` has simulated inside ``box`` that
+    keeps every constraint of ``limits`` (:meth:`MarginConstraints.violation` is 0), or None.
+
+    SLSQP linearises the margins at each iterate; where a new gain crossover appears the phase
+    margin (the smallest over the crossovers) jumps by tens of degrees, the linearisation does
+    not see it coming, and the iteration can end on the far side, infeasible, after passing
+    feasible points of lower cost than any other box's end (side-step level 1: J 154.8 deg^2
+    visited and feasible, against 253.8 at the best feasible end). The visited points cost no
+    new simulation; their margins are analytic.
+    """
+    for x, cost in sorted(objective.cache.items(), key=lambda kv: (kv[1], kv[0])):
+        inside = all(lo <= v <= hi for v, (lo, hi) in zip(x, box))
+        if inside and math.isfinite(cost) and limits.violation(list(x), pilot) == 0.0:
+            return [float(v) for v in x], float(cost)
+    return None
+
+
 def _snap(v, lo, hi, rel=1e-9):
     span = hi - lo
     if abs(v - lo) <= rel * span:
@@ -369,6 +387,13 @@ def _run_box(plant, reference, measured, options, index, box):
             end, cost = snapped, objective(snapped)
         message, success = str(res.message), bool(res.success)
         if limits is not None and limits.violation(end, options.pilot) > 0.0:
+            kept = best_feasible_visited(objective, limits, options.pilot, box)
+            if kept is not None:
+                # SLSQP stepped over a jump of the phase margin (a new gain crossover) and
+                # could not come back: the box's answer is the best pilot it found that keeps them
+                return BoxOutcome(index, [list(b) for b in box], start, kept[0], kept[1], False,
+                                  f"{message}; its end missed the margins: the best point it visited that keeps "
+                                  f"them", objective.simulations)
             short = max(0.0, -min(limits.values(end, options.pilot), default=0.0))
             if short > 0.0:
                 message = f"{INFEASIBLE}: a margin falls {short:.3g} deg/dB short ({message})"
