@@ -93,7 +93,10 @@ def test_margin_fit_of_side_step_level_1_keeps_30_deg_at_a_cost_no_lower(tmp_pat
     L = precision_pilot_response(w, p["Kp"], p["TL"], p["TI"], p["tau"], p["TN"]) * PlantResponse.from_record(rec, w).response
     pm = ct.stability_margins(ct.frd(L, w))[1]
     assert pm >= 30.0 - 1e-3 and held.margins["phase_margin_deg"] >= 30.0
-    assert all(b["message"].startswith("infeasible") or not b["success"] or True for b in held.boxes)
+    # every box reported feasible keeps the margin at the point it reports
+    limits, pilot = MarginConstraints(30.0, None, pr), FitOptions().pilot
+    kept = [b for b in held.boxes if not b["message"].startswith(("infeasible", "failed"))]
+    assert kept and all(limits.violation(b["end"], pilot) == 0.0 for b in kept)
     assert held.loop_quality in ("adequate", "marginal")
 
 
