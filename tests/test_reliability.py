@@ -456,21 +456,23 @@ def test_study_timeout_exits_3_and_gives_every_unfinished_case_its_reason(sandbo
         import tempfile
 
         tempfile.mkdtemp(prefix="cosim-fmu-")  # as a case's FMU extraction: left to the study to remove
-        if mte_name == "slalom":
+        if mte_name == "quick-hop":
             time.sleep(60)
         return finished_case(mte_name, level, case_dir)
 
     monkeypatch.setattr(study_mod, "run_case", case)
     monkeypatch.setattr(executor, "mp_context", lambda: multiprocessing.get_context("fork"))
     out = sandbox / "s"
+    # cases start longest first: slalom (28 s manoeuvre) finishes, quick-hop (17 s) hangs and is
+    # stopped, hover-turn (7 s) never starts
     r = run("study", "--mte", "hover-turn", "--mte", "slalom", "--mte", "quick-hop", "--levels", "1",
             "--workers", 1, "--timeout", 4, "--out", out)
     assert r.exit_code == 3, r.output
     assert "incomplete: the time limit of 4 s passed; run the same command with --resume" in r.output
     errors = {row["mte"]: row["error"] for row in (json.loads((out / f"{m}_L1" / "case.json").read_text())
                                                    for m in ("hover-turn", "slalom", "quick-hop"))}
-    assert errors == {"hover-turn": "", "slalom": "stopped by the study's --timeout while it ran",
-                      "quick-hop": "not started: the study's --timeout passed first"}
+    assert errors == {"slalom": "", "quick-hop": "stopped by the study's --timeout while it ran",
+                      "hover-turn": "not started: the study's --timeout passed first"}
     assert list((sandbox / "tmp").iterdir()) == []  # no cosim-fmu-* or cosim-* left
     assert not (out / ".cosim.lock").exists()
 
