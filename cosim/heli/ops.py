@@ -74,7 +74,7 @@ _NUMERIC = {
     "const": None,  # constants are used as they are (see rotor.MainRotor.loads)
     "mm": operator.matmul,
     "dot": operator.matmul,
-    "rows": np.vstack,
+    "rows": np.array,  # a list of equal rows (n,) -> (k, n), as np.vstack gives, with less overhead
     "bmul": operator.mul,
     "vecmat": operator.matmul,
     "solve": np.linalg.solve,

@@ -216,8 +216,21 @@ def _newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring=True):
         return ops.call(f"newton_inflow_{'vrs' if vortex_ring else 'glauert'}",
                         lambda *a: _newton_inflow_traced(*a, vortex_ring), ct_a, ct_l, mu, mu_z, kappa, nu)
     nu0 = nu
+    # _newton_step inlined (some 40 steps per f(x, u)), with its step-invariant products
+    # formed once: the same operations in the same order
+    mu2, k_ctl, sqrt = mu * mu, kappa * ct_l, math.sqrt
     for _ in range(50):
-        step = _newton_step(ct_a, ct_l, mu, mu_z, kappa, nu)
+        ct = ct_a + ct_l * (kappa * nu - mu_z)
+        dm = nu - mu_z
+        s2 = mu2 + dm * dm
+        if s2 > 1e-12:
+            s = sqrt(s2)
+            step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / (2.0 * s * s2))
+        else:
+            s = 1e-6
+            step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / 2e-18)
+        if abs(step) > 0.05:
+            step = math.copysign(0.05, step)
         nu -= step
         if abs(step) < 1e-15:
             break
@@ -324,6 +337,11 @@ class MainRotor:
         self._sc = s * c
         self._rs = rr * s
         self._rc = rr * c
+        # the blade's built-in twist at the quadrature points: the same product loads formed
+        self._tr = geom.twist_rad * rr
+        self._consts = (s, c, rr, w, self._rs, self._rc, self._cc, self._sc, self._proj, self._tr)
+        # rho is fixed for a model: the Lock number's factor and C_T's sigma a / 2 per density
+        self._per_rho = {}
 
     def loads(self, mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho):
         """Non-dimensional hub-wind loads.
@@ -332,17 +350,23 @@ class MainRotor:
         hub-wind axes (rad, rates on Omega).
         """
         g = self.g
-        consts = (self._s, self._c, self._r, self._w, self._rs, self._rc, self._cc, self._sc, self._proj)
+        consts = self._consts
         if ops.traced:
             consts = tuple(ops.const(a) for a in consts)
-        s, c, r, w, rs, rc, cc, sc, proj = consts
+        s, c, r, w, rs, rc, cc, sc, proj, tr = consts
         lb2 = g.lambda_beta2(omega)
-        half_gamma = 0.5 * g.lock(rho)
-        k = 0.5 * g.solidity * g.lift_slope
+        # pure functions of rho (and the geometry), computed once per density
+        per_rho = self._per_rho.get(rho) if not ops.traced else None
+        if per_rho is None:
+            per_rho = (0.5 * g.lock(rho), 0.5 * g.solidity * g.lift_slope)
+            if not ops.traced:
+                self._per_rho[rho] = per_rho
+        half_gamma, k = per_rho
+        S = ops.scalar
         uT = r + mu * s
         W = ops.rows([mu * c, -rs + mu * cc, rc + mu * sc])
         upq = -(pbar * rs + qbar * rc)
-        theta = th0 + g.twist_rad * r + th1c * c + th1s * s
+        theta = th0 + tr + th1c * c + th1s * s
         uTW = ops.bmul(uT, W)
         uT2t = uT * uT * theta
         uTp = uT * upq
@@ -361,11 +385,12 @@ class MainRotor:
         rhs[:, 2] = -half_gamma * ops.dot(proj, uTrc)
         sol = ops.solve(M, rhs)
         TW = ops.dot(uTW, w)
-        t_theta, t_pq, t_l = ops.dot(w, uT2t), ops.dot(w, uTp), ops.dot(w, uT)
-        ct_a = k * (t_theta - t_pq - ops.dot(TW, sol[:, 0]))
-        ct_l = k * (-t_l - ops.dot(TW, sol[:, 1]))
+        # scalars as floats (the same doubles as numpy's scalars, cheaper to compute with)
+        t_theta, t_pq, t_l = S(ops.dot(w, uT2t)), S(ops.dot(w, uTp)), S(ops.dot(w, uT))
+        ct_a = k * (t_theta - t_pq - S(ops.dot(TW, sol[:, 0])))
+        ct_l = k * (-t_l - S(ops.dot(TW, sol[:, 1])))
         # columns: loads per unit of the uniform inflow (1) and of its fore-aft gradient (2)
-        ct_c = k * (-ops.dot(w, uTrc) - ops.dot(TW, sol[:, 2]))
+        ct_c = k * (-S(ops.dot(w, uTrc)) - S(ops.dot(TW, sol[:, 2])))
         # the mean inflow is the momentum value; kappa corrects the induced power only (below)
         kap = 1.0
         nu = _newton_inflow(ct_a, ct_l, mu, mu_z, kap, _start(ct_a, ct_l, mu_z, kap), self.vortex_ring)
@@ -388,13 +413,14 @@ class MainRotor:
         ell = uT2t - uP * uT
         delta = g.delta0 + g.delta2 * ct * ct
         d = uP * uT * theta - uP * uP + (delta / g.lift_slope) * uT * uT
-        bpsi = beta[0] + beta[1] * c + beta[2] * s
+        b0, b1c, b1s = S(beta[0]), S(beta[1]), S(beta[2])
+        bpsi = b0 + b1c * c + b1s * s
         bl = bpsi * ell
-        cx = k * ops.dot(w, bl * c - d * s)
-        cy = k * ops.dot(w, -bl * s - d * c)
-        cq = (k * ops.dot(w, r * d) + g.solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
+        cx = k * S(ops.dot(w, bl * c - d * s))
+        cy = k * S(ops.dot(w, -bl * s - d * c))
+        cq = (k * S(ops.dot(w, r * d)) + g.solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
               + (self.kappa - 1.0) * ct * nu)
-        return cx, cy, ct, cq, beta[0], beta[1], beta[2], nu
+        return cx, cy, ct, cq, b0, b1c, b1s, nu
 
 
 class TailRotor:
