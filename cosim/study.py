@@ -376,6 +376,7 @@ def preload(engine="auto"):
     import pymoca.backends.casadi.api  # noqa: F401 - each case builds its plant FMU
 
     import cosim.fmubuild.codegen  # noqa: F401
+    cosim.fmubuild.preload()  # pymoca's parser and first cached tree (about 0.25 s a case)
     import matplotlib.backends.backend_agg  # noqa: F401 - every case draws figures
 
     if engine != "fmpy":

@@ -7,6 +7,7 @@ Public API:
 - :func:`build_reference_fmu`: the pythonfmu reference FMU of a plant.
 - :func:`load_plant`, :func:`plant_state_space`: plant data files and their realisation.
 - :func:`write_axis_model`: the Modelica writer.
+- :func:`preload`: the Modelica front end readied before case processes fork.
 
 doStep of the native FMUs: a model that is linear time-invariant (decided symbolically when
 the FMU is built) is stepped exactly for the input held over the step, x+ = Phi(h) x +
@@ -18,11 +19,11 @@ build description name the method (``wrapper/cosim_core.h`` has the details).
 Design section 6 of ../shared/design.md.
 """
 
-from cosim.fmubuild.build import build_all
+from cosim.fmubuild.build import build_all, preload
 from cosim.fmubuild.modelica import write_axis_model
 from cosim.fmubuild.native import build_native_fmu
 from cosim.fmubuild.plantdata import PlantData, find_plants, load_plant, plant_state_space, state_space
 from cosim.fmubuild.pyfmu import build_reference_fmu
 
 __all__ = ["build_all", "build_native_fmu", "build_reference_fmu", "load_plant", "find_plants",
-           "plant_state_space", "state_space", "PlantData", "write_axis_model"]
+           "plant_state_space", "state_space", "PlantData", "write_axis_model", "preload"]

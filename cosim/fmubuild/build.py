@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.fmubuild.modelica import axis_model_name, write_axis_model
+from cosim.fmubuild.modelica import axis_model_name, library_text, write_axis_model
 from cosim.fmubuild.native import build_native_fmu
 from cosim.fmubuild.plantdata import find_plants
 from cosim.fmubuild.pyfmu import build_reference_fmu
@@ -77,3 +77,17 @@ def build_all(plants_dir: str | Path = DEFAULT_PLANTS, out_dir: str | Path = "fm
             if log:
                 log(f"built {path} (nonlinear-fmi{v}, {built[-1].build_s:.2f} s)")
     return built
+
+
+def preload() -> None:
+    """Ready the Modelica route in this process, before case processes fork from it.
+
+    The first parse in a process pays for importing pymoca's ANTLR parser and for unpickling
+    its first cached tree (some 0.25 s); done here once, every forked case builds its plant
+    FMU without it. The library every axis model uses is parsed (and so cached by pymoca). The
+    FMUs built do not depend on it.
+    """
+    import fmpy  # noqa: F401 - the FMI headers are found through it
+    import pymoca.parser
+
+    pymoca.parser.parse(library_text(()))

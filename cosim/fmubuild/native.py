@@ -27,6 +27,7 @@ import zipfile
 from pathlib import Path
 
 from cosim.errors import CosimError
+from cosim.fmubuild.compiler import build_shared
 from cosim.fmubuild.codegen import OdeModel, flatten, generate_c, has_affine_output, is_lti
 from cosim.fmubuild.modeldesc import build_description, fmi2_model_description, fmi3_model_description
 
@@ -130,16 +131,8 @@ def _zip_dir(src: Path, dest: Path) -> None:
 
 
 def _gcc(sources: list[Path], include: Path, out: Path) -> None:
-    cc = os.environ.get("CC", "gcc")
-    if shutil.which(cc) is None:
-        raise CosimError(f"C compiler {cc!r} not found on PATH (set CC)")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-I", str(include),
-           *map(str, sources), "-o", str(out), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        msg = (proc.stderr.strip().splitlines() or ["(no output)"])[0]
-        raise CosimError(f"gcc failed building {out.name}: {msg}")
+    # per translation unit, through the object cache (cosim.fmubuild.compiler)
+    build_shared(sources, include, out)
 
 
 # the pieces that another FMU builder (cosim.fmubuild.nonlinear) shares with this one

@@ -1,0 +1,119 @@
+"""The C compiler step of every FMU this package builds, with a cache of compiled objects.
+
+A study builds one plant FMU per case, each in a process of its own, and most of a build's
+time is gcc's: the CasADi-generated ``<ident>_ode.c`` is the same for every plant of one
+axis and order (its coefficients are FMU parameters, not literals), so its object is the
+same too. Each translation unit is therefore compiled on its own (``gcc -c``, the flags of a
+one-step build) and its object kept in a content-addressed cache, like ``ccache``: the key
+is the SHA-256 of the compiler (its path and ``--version``), the flags, the file name and
+the *preprocessed* source (``gcc -E -P``, so every header, system ones too, and every macro
+is part of it). The objects are then linked into the shared library. A hit gives the object
+that the same compiler made from the same preprocessed text, so the binary behaves exactly
+as one built from scratch.
+
+The cache lives in ``$COSIM_OBJECT_CACHE`` if set (``off``: no cache), else
+``$XDG_CACHE_HOME/cosim/objects`` (``~/.cache/cosim/objects``), as pymoca keeps its parse
+cache in ``~/.cache/pymoca``. Entries are written atomically (several case processes may
+build at once); a folder that cannot be written just means no cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+from cosim.errors import CosimError
+
+#: Compile flags of every translation unit (and of the link).
+CFLAGS = ("-fPIC", "-O2", "-std=c99", "-Wall")
+
+
+def cache_dir() -> Path | None:
+    """The object cache folder, or None when ``COSIM_OBJECT_CACHE=off``."""
+    env = os.environ.get("COSIM_OBJECT_CACHE")
+    if env is not None:
+        return None if env.strip().lower() in ("", "off", "0", "no") else Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or "~/.cache"
+    return Path(base).expanduser() / "cosim" / "objects"
+
+
+@lru_cache(maxsize=8)
+def _compiler_identity(path: str) -> bytes:
+    proc = subprocess.run([path, "--version"], capture_output=True)
+    return path.encode() + b"\0" + proc.stdout
+
+
+def _run(cmd, cwd, what):
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        msg = (proc.stderr.strip().splitlines() or ["(no output)"])[0]
+        raise CosimError(f"gcc failed building {what}: {msg}")
+    return proc.stdout
+
+
+def build_shared(sources: list[Path], include: Path, out: Path) -> None:
+    """Compile ``sources`` (C files, headers in ``include``) and link them into the shared
+    library ``out`` with ``-lm``; objects come from the cache when their key is there.
+
+    The compiler is ``$CC`` (default gcc). Raises CosimError when it is missing or fails.
+    """
+    cc = os.environ.get("CC", "gcc")
+    cc_path = shutil.which(cc)
+    if cc_path is None:
+        raise CosimError(f"C compiler {cc!r} not found on PATH (set CC)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    include = Path(include).resolve()
+    cache = cache_dir()
+    with tempfile.TemporaryDirectory(prefix="cosim_cc_") as tmp:
+        objects, todo = [], []
+        for i, src in enumerate(sources):
+            src = Path(src).resolve()
+            obj = Path(tmp) / f"{i}_{src.stem}.o"
+            objects.append(obj)
+            flags = [*CFLAGS, "-I", str(include)]
+            # compiled from its own folder by bare name: the object names the file, not the path
+            compile_cmd = [cc_path, "-c", *flags, src.name, "-o", str(obj)]
+            key = None
+            if cache is not None:
+                text = _run([cc_path, "-E", "-P", *flags, src.name], src.parent, out.name)
+                digest = hashlib.sha256(_compiler_identity(cc_path))
+                # the flags but not the include folder (a temporary one): its headers are in the text
+                for part in (repr(CFLAGS), src.name, text):
+                    digest.update(b"\0" + part.encode())
+                key = cache / f"{digest.hexdigest()}.o"
+                if key.is_file():
+                    shutil.copyfile(key, obj)
+                    continue
+            todo.append((compile_cmd, src.parent, obj, key))
+        # the misses compile at once (a build has two translation units)
+        procs = [(subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
+                  obj, key) for cmd, cwd, obj, key in todo]
+        failed = None
+        for proc, obj, key in procs:
+            _, err = proc.communicate()
+            if proc.returncode != 0:
+                failed = failed or (err.strip().splitlines() or ["(no output)"])[0]
+            elif key is not None:
+                _store(obj, key)
+        if failed:
+            raise CosimError(f"gcc failed building {out.name}: {failed}")
+        _run([cc_path, "-shared", *CFLAGS, *map(str, objects), "-o", str(out), "-lm"], tmp, out.name)
+
+
+def _store(obj: Path, key: Path) -> None:
+    """Put an object into the cache atomically; a cache that cannot be written is skipped."""
+    part = None
+    try:
+        key.parent.mkdir(parents=True, exist_ok=True)
+        fd, part = tempfile.mkstemp(dir=key.parent, suffix=".part")
+        with os.fdopen(fd, "wb") as f:
+            f.write(obj.read_bytes())
+        os.replace(part, key)
+    except OSError:
+        if part is not None and os.path.exists(part):
+            os.unlink(part)
