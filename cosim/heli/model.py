@@ -118,11 +118,15 @@ class Helicopter:
     # ------------------------------------------------------------------ loads
     def _loads(self, x, ctrl):
         S = ops.scalar
-        u, v, w, p, q, r = (S(x[i]) for i in range(6))
-        om = S(x[9])
-        if not ops.traced and om <= 1.0:
-            raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
-        t0, t1s, t1c, t0tr = (S(ctrl[i]) for i in range(4))
+        if ops.traced:
+            u, v, w, p, q, r = (S(x[i]) for i in range(6))
+            om = S(x[9])
+            t0, t1s, t1c, t0tr = (S(ctrl[i]) for i in range(4))
+        else:  # the same floats, unpacked at once
+            u, v, w, p, q, r, _, _, _, om = map(float, x[:10])
+            if om <= 1.0:
+                raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
+            t0, t1s, t1c, t0tr = map(float, ctrl[:4])
         rho = self.rho
         mg = self.mr_geom
         R = mg.radius_m
@@ -185,9 +189,12 @@ class Helicopter:
         """State derivative (11,) for state x (11,) and controls u (4,), see the module docstring."""
         X, Y, Z, L, M, N, Q_R, Q_T = self._loads(x, u)[:8]
         S = ops.scalar
-        uu, v, w, p, q, r = (S(x[i]) for i in range(6))
-        phi, th = S(x[6]), S(x[7])
-        om, qe = S(x[9]), S(x[10])
+        if ops.traced:
+            uu, v, w, p, q, r = (S(x[i]) for i in range(6))
+            phi, th = S(x[6]), S(x[7])
+            om, qe = S(x[9]), S(x[10])
+        else:
+            uu, v, w, p, q, r, phi, th, _, om, qe = map(float, x[:11])
         m, g = self.mass_kg, self.g
         sph, cph = ops.sin(phi), ops.cos(phi)
         sth, cth = ops.sin(th), ops.cos(th)

@@ -124,6 +124,8 @@ def _glauert(X, M):
 def _vrs_weight(X, M):
     """Weight of the vortex-ring treatment: 0 outside X > VRS_X_ON, M < VRS_M_OFF."""
     wx = _smoothstep((X - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON))
+    if not ops.traced:
+        return 0.0 if wx == 0.0 else wx * (1.0 - _smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL)))
     return ops.where(wx == 0.0, lambda: 0.0, lambda: wx * (
         1.0 - _smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL))))
 
@@ -431,13 +433,19 @@ class TailRotor:
         self.vortex_ring = bool(vortex_ring)
         self.k3 = float(k3)
         self.k_profile = float(k_profile)
+        self._per_rho = {}
 
     def loads(self, mu, mu_z, th0, omega, rho):
         """Returns (CT, CQ, beta0, lambda0) of the tail rotor (non-dimensional on its own
         Omega R and disc area)."""
         g = self.g
-        gl = g.lock(rho) / g.lambda_beta2(omega)
-        k = 0.5 * g.solidity * g.lift_slope
+        per_rho = self._per_rho.get(rho) if not ops.traced else None
+        if per_rho is None:  # pure functions of rho, once per density (as in MainRotor.loads)
+            per_rho = (g.lock(rho), 0.5 * g.solidity * g.lift_slope)
+            if not ops.traced:
+                self._per_rho[rho] = per_rho
+        lock, k = per_rho
+        gl = lock / g.lambda_beta2(omega)
         mu2 = mu * mu
         den = 1.0 - self.k3 * gl * (1.0 + mu2) / 8.0
         th_a = th0 / den

@@ -21,6 +21,8 @@ VRS_M_FULL, VRS_M_OFF = 0.7, 1.2
 
 def smoothstep(t):
     """C2 quintic step: 0 for t <= 0, 1 for t >= 1."""
+    if not ops.traced:  # the same branches without building them as closures
+        return 0.0 if t <= 0.0 else 1.0 if t >= 1.0 else t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
     return ops.where(t <= 0.0, lambda: 0.0, lambda: ops.where(
         t >= 1.0, lambda: 1.0, lambda: t * t * t * (10.0 + t * (-15.0 + 6.0 * t))))
 
