@@ -341,7 +341,7 @@ class MainRotor:
         self._rc = rr * c
         # the blade's built-in twist at the quadrature points: the same product loads formed
         self._tr = geom.twist_rad * rr
-        self._consts = (s, c, rr, w, self._rs, self._rc, self._cc, self._sc, self._proj, self._tr)
+        self._consts = (s, c, rr, w, self._rs, -self._rs, self._rc, self._cc, self._sc, self._proj, self._tr)
         # rho is fixed for a model: the Lock number's factor and C_T's sigma a / 2 per density
         self._per_rho = {}
 
@@ -355,7 +355,7 @@ class MainRotor:
         consts = self._consts
         if ops.traced:
             consts = tuple(ops.const(a) for a in consts)
-        s, c, r, w, rs, rc, cc, sc, proj, tr = consts
+        s, c, r, w, rs, nrs, rc, cc, sc, proj, tr = consts  # nrs = -rs, negated once
         lb2 = g.lambda_beta2(omega)
         # pure functions of rho (and the geometry), computed once per density
         per_rho = self._per_rho.get(rho) if not ops.traced else None
@@ -366,7 +366,7 @@ class MainRotor:
         half_gamma, k = per_rho
         S = ops.scalar
         uT = r + mu * s
-        W = ops.rows([mu * c, -rs + mu * cc, rc + mu * sc])
+        W = ops.rows([mu * c, nrs + mu * cc, rc + mu * sc])
         upq = -(pbar * rs + qbar * rc)
         theta = th0 + tr + th1c * c + th1s * s
         uTW = ops.bmul(uT, W)
@@ -412,9 +412,10 @@ class MainRotor:
         beta = sol[:, 0] + sol[:, 1] * lam + sol[:, 2] * lam1c
         ct = ct_a + ct_l * lam
         uP = lam + lam1c * rc + upq + ops.vecmat(beta, W)
-        ell = uT2t - uP * uT
+        uPuT = uP * uT
+        ell = uT2t - uPuT
         delta = g.delta0 + g.delta2 * ct * ct
-        d = uP * uT * theta - uP * uP + (delta / g.lift_slope) * uT * uT
+        d = uPuT * theta - uP * uP + (delta / g.lift_slope) * uT * uT
         b0, b1c, b1s = S(beta[0]), S(beta[1]), S(beta[2])
         bpsi = b0 + b1c * c + b1s * s
         bl = bpsi * ell
