@@ -412,10 +412,9 @@ class MainRotor:
         beta = sol[:, 0] + sol[:, 1] * lam + sol[:, 2] * lam1c
         ct = ct_a + ct_l * lam
         uP = lam + lam1c * rc + upq + ops.vecmat(beta, W)
-        uPuT = uP * uT
-        ell = uT2t - uPuT
+        ell = uT2t - uP * uT
         delta = g.delta0 + g.delta2 * ct * ct
-        d = uPuT * theta - uP * uP + (delta / g.lift_slope) * uT * uT
+        d = uP * uT * theta - uP * uP + (delta / g.lift_slope) * uT * uT
         b0, b1c, b1s = S(beta[0]), S(beta[1]), S(beta[2])
         bpsi = b0 + b1c * c + b1s * s
         bl = bpsi * ell
