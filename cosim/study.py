@@ -377,6 +377,7 @@ def preload(engine="auto"):
 
     import cosim.fmubuild.codegen  # noqa: F401
     cosim.fmubuild.preload()  # pymoca's parser and first cached tree (about 0.25 s a case)
+    cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case
     import matplotlib.backends.backend_agg  # noqa: F401 - every case draws figures
 
     if engine != "fmpy":
