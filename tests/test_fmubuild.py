@@ -645,3 +645,17 @@ def test_reference_fmus_of_different_plants_under_one_name_in_one_process(built,
     assert np.max(np.abs(y - y_exact)) < 1e-12
     assert np.max(np.abs(y - y_first)) > 1e-3
     assert validate_fmu(str(other)) == []
+
+
+def test_preload_readies_the_modelica_parser_in_the_process():
+    """What the study's parent does before its cases fork: pymoca's ANTLR parser imported (a
+    fresh process has neither it nor the runtime until the first build)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, cosim.fmubuild\n"
+            "assert 'pymoca.parser' not in sys.modules and 'antlr4' not in sys.modules\n"
+            "cosim.fmubuild.preload()\n"
+            "assert 'pymoca.parser' in sys.modules and 'antlr4' in sys.modules\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
