@@ -373,10 +373,8 @@ def preload(engine="auto"):
     import cosim.trimchoice  # noqa: F401
 
     import control  # noqa: F401 - the closed-loop poles of cosim.crossover
-    import pymoca.backends.casadi.api  # noqa: F401 - each case builds its plant FMU
 
-    import cosim.fmubuild.codegen  # noqa: F401
-    cosim.fmubuild.preload()  # pymoca's parser and first cached tree (about 0.25 s a case)
+    cosim.fmubuild.preload()  # each case builds its plant FMU: pymoca, its parser and first parse
     cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case
     import matplotlib.backends.backend_agg  # noqa: F401 - every case draws figures
 

@@ -82,12 +82,15 @@ def build_all(plants_dir: str | Path = DEFAULT_PLANTS, out_dir: str | Path = "fm
 def preload() -> None:
     """Ready the Modelica route in this process, before case processes fork from it.
 
-    The first parse in a process pays for importing pymoca's ANTLR parser and for unpickling
-    its first cached tree (some 0.25 s); done here once, every forked case builds its plant
-    FMU without it. The library every axis model uses is parsed (and so cached by pymoca). The
-    FMUs built do not depend on it.
+    Imports pymoca and the code generator; the first parse in a process pays for importing
+    pymoca's ANTLR parser and for unpickling its first cached tree (some 0.25 s). Done here
+    once, every forked case builds its plant FMU without it. The library every axis model
+    uses is parsed (and so cached by pymoca). The FMUs built do not depend on it.
     """
     import fmpy  # noqa: F401 - the FMI headers are found through it
+    import pymoca.backends.casadi.api  # noqa: F401
     import pymoca.parser
+
+    import cosim.fmubuild.codegen  # noqa: F401
 
     pymoca.parser.parse(library_text(()))

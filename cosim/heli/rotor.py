@@ -90,36 +90,7 @@ from cosim.heli import solvers
 from cosim.heli.ops import ops
 # the vortex-ring axial curve and blend (cosim/heli/vrs.py); the constants are read as rotor's too
 from cosim.heli.vrs import VRS_K, VRS_M_FULL, VRS_M_OFF, VRS_X_FULL, VRS_X_ON, VRS_X_WM  # noqa: F401
-from cosim.heli.vrs import axial as _axial, smoothstep as _smoothstep
-
-def _glauert(X, M):
-    """Root g of Glauert's normalised equation g^2 ((g - X)^2 + M^2) = 1 (nu/nu_h), where
-    it has one (everywhere outside X > 1.77, M < 0.61, the fold of the equation, which
-    the vortex-ring region covers): Newton kept inside the bracket [0, max(X, 0) + 1]
-    (f(0) = -1 < 0 <= f(max(X, 0) + 1)), bisecting when a step would leave it."""
-    if ops.traced:
-        return solvers.glauert_fixed(X, M)
-    lo, hi = 0.0, max(X, 0.0) + 1.0
-    g = hi
-    for _ in range(100):
-        d = g - X
-        q = d * d + M * M
-        f = g * g * q - 1.0
-        if f == 0.0:
-            return g
-        if f > 0.0:
-            hi = g
-        else:
-            lo = g
-        df = 2.0 * g * (q + g * d)
-        gn = g - f / df if df > 0.0 else lo - 1.0
-        if not lo < gn < hi:
-            gn = 0.5 * (lo + hi)
-        if abs(gn - g) <= 1e-15 * g:
-            return gn
-        g = gn
-    return g
-
+from cosim.heli.vrs import axial as _axial, glauert as _glauert, smoothstep as _smoothstep
 
 def _vrs_weight(X, M):
     """Weight of the vortex-ring treatment: 0 outside X > VRS_X_ON, M < VRS_M_OFF."""

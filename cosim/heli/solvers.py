@@ -89,7 +89,7 @@ def _glauert_chunk(g, lo, hi, done, X, M):
 
 
 def glauert_fixed(X, M):
-    """``cosim.heli.rotor._glauert`` (the root of g^2 ((g - X)^2 + M^2) = 1 by Newton kept in
+    """``cosim.heli.vrs.glauert`` (the root of g^2 ((g - X)^2 + M^2) = 1 by Newton kept in
     its bracket) in TRACED_GLAUERT_ITER iterations, frozen where the loop returns."""
     hi = ops.max2(X, 0.0) + 1.0
     state = (hi, 0.0, hi, 0)

@@ -1,10 +1,12 @@
 """The vortex-ring / turbulent-wake inflow's axial-descent curve and blending step, for
 cosim/heli/rotor.py (whose docstring derives them): Leishman's empirical curve, a C1 bridge
-to momentum theory's windmill brake state, and the C2 smoothstep of the blend.
+to momentum theory's windmill brake state, the C2 smoothstep of the blend, and Glauert's
+normalised root that the blend starts from.
 """
 
 import math
 
+from cosim.heli import solvers
 from cosim.heli.ops import ops
 
 #: Leishman (2006) sec. 2.14 empirical axial-descent curve, v_i/v_h = sum K[n] x^n for
@@ -60,3 +62,32 @@ def axial(X):
     curve up to X = 2, a C1 cubic Hermite bridge to the windmill brake state by X = 2.5."""
     return ops.where(X <= VRS_X_END, lambda: leishman(X)[0], lambda: ops.where(
         X >= VRS_X_WM, lambda: windmill(X), lambda: bridge(X)))
+
+
+def glauert(X, M):
+    """Root g of Glauert's normalised equation g^2 ((g - X)^2 + M^2) = 1 (nu/nu_h), where
+    it has one (everywhere outside X > 1.77, M < 0.61, the fold of the equation, which
+    the vortex-ring region covers): Newton kept inside the bracket [0, max(X, 0) + 1]
+    (f(0) = -1 < 0 <= f(max(X, 0) + 1)), bisecting when a step would leave it."""
+    if ops.traced:
+        return solvers.glauert_fixed(X, M)
+    lo, hi = 0.0, max(X, 0.0) + 1.0
+    g = hi
+    for _ in range(100):
+        d = g - X
+        q = d * d + M * M
+        f = g * g * q - 1.0
+        if f == 0.0:
+            return g
+        if f > 0.0:
+            hi = g
+        else:
+            lo = g
+        df = 2.0 * g * (q + g * d)
+        gn = g - f / df if df > 0.0 else lo - 1.0
+        if not lo < gn < hi:
+            gn = 0.5 * (lo + hi)
+        if abs(gn - g) <= 1e-15 * g:
+            return gn
+        g = gn
+    return g
