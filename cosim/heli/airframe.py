@@ -16,6 +16,15 @@ import bisect
 
 from cosim.heli.ops import ops
 
+_NO_LOADS = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _incidence(n, a):
+    """atan2(n, |a|) with the branch on the sign of a (as both loads write it)."""
+    if not ops.traced:
+        return ops.atan2(n, a) if a >= 0.0 else ops.atan2(n, -a)
+    return ops.where(a >= 0.0, lambda: ops.atan2(n, a), lambda: ops.atan2(n, -a))
+
 
 class Table:
     """Linear interpolation with constant extrapolation; scalar and fast (bisect)."""
@@ -62,12 +71,13 @@ class Fuselage:
     def loads(self, u, v, w, rho):
         """(X, Y, Z, L, M, N) about the CG, N and N m."""
         V2 = u * u + v * v + w * w
-        return ops.where(V2 < 1e-8, lambda: (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-                         lambda: self._loads(u, v, w, rho, V2))
+        if not ops.traced:  # the same branch, without closures (numeric runs call this often)
+            return _NO_LOADS if V2 < 1e-8 else self._loads(u, v, w, rho, V2)
+        return ops.where(V2 < 1e-8, lambda: _NO_LOADS, lambda: self._loads(u, v, w, rho, V2))
 
     def _loads(self, u, v, w, rho, V2):
         V = ops.sqrt(V2)
-        alpha = ops.where(u >= 0.0, lambda: ops.atan2(w, u), lambda: ops.atan2(w, -u))
+        alpha = _incidence(w, u)
         beta = ops.asin(ops.clip(v / V, -1.0, 1.0))
         q = 0.5 * rho * V2
         D = q * (self.Sp * self.cd_a(alpha) + self.Ss * self.cd_b(beta))
@@ -110,13 +120,14 @@ class Surface:
         else:
             a_, n_ = ul, vl
         V2 = a_ * a_ + n_ * n_
-        return ops.where(V2 < 1e-8, lambda: (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-                         lambda: self._loads(a_, n_, V2, rho))
+        if not ops.traced:
+            return _NO_LOADS if V2 < 1e-8 else self._loads(a_, n_, V2, rho)
+        return ops.where(V2 < 1e-8, lambda: _NO_LOADS, lambda: self._loads(a_, n_, V2, rho))
 
     def _loads(self, a_, n_, V2, rho):
         x, z = self.x, self.z
         V = ops.sqrt(V2)
-        alpha = ops.where(a_ >= 0.0, lambda: ops.atan2(n_, a_), lambda: ops.atan2(n_, -a_))
+        alpha = _incidence(n_, a_)
         alpha += self.i0
         cl = self.clmax * ops.tanh(self.a * alpha / self.clmax)
         cd = self.d0 + self.d1 * alpha + self.d2 * alpha * alpha
