@@ -23,7 +23,7 @@ of unstable open-loop poles (Franklin et al., section 6.3), and a loop can show 
 while a slow pair stays in the right half plane. The margins say how much phase or gain the
 loop takes before its stability changes, so they mean what they say only once the closed loop
 is known to be stable. The closed-loop poles therefore come with every margin here: from plant
-data, the exact-delay roots of the characteristic equation (:func:`loop_poles`), which the
+data, the exact-delay roots of the characteristic equation (:func:`cosim.pilot_poles.loop_poles`), which the
 margin estimate also constrains (:class:`cosim.fit.MarginConstraints`); a measured response has
 no poles, and there only the margins are known.
 
@@ -49,28 +49,8 @@ bandwidth in an aggressive precision task (45 deg is the automatic loop's, which
 over the flight envelope and the tolerances), and keep the 6 dB gain margin of both sources.
 The study's margin estimate holds these same thresholds by default.
 
-Poles the attitude loop does not hold: the hover phugoid appears in the roll and yaw transfer
-functions as an unstable pair nearly cancelled by a zero, and no gain in that axis moves it
-far; in sideways flight the lateral plant has an unstable pair of its own (at 20 kt, the
-side-step level 1 trim, +0.22 +- 0.16j 1/s) beside a right-half-plane zero pair (+0.04 +-
-0.43j): the roll loop moves the pair from the pole towards the zero, and no pilot within the
-bounds takes it into the left half plane (computed, a 7 x 7 x 7 grid over the bounds and
-Nelder-Mead from its best: the least unstable pilot loop, +0.033 1/s, is at Kp = 0.26, TL =
-0.39 s, TI = 0.1 s, with a phase margin of -21 deg; keeping 30 deg and 6 dB, +0.063 1/s). These are slow modes, an order of
-magnitude below the crossover, that a pilot holds with his outer (position, speed) loops, not
-with the attitude loop analysed here (McRuer and Krendel 1974, multiloop structure: the outer
-loops close at a fraction of the inner loop's crossover). A closed-loop pole is counted as
-such a plant mode (reported in ``plant_own_unstable_poles``, not held against the pilot) when
-its nearest open-loop plant pole is unstable and within :data:`PLANT_POLE_RADIUS` (50 %) of
-that pole's modulus, and it lies below half the crossover frequency; or when it lies between
-that unstable pole ``p`` and a right-half-plane plant zero ``z`` (no further from either than
-they are from each other, ``|s - p| <= |z - p|`` and ``|s - z| <= |z - p|``): the root-locus
-branch that leaves ``p`` ends on ``z``, so raising or lowering this loop's gain only slides the
-pole between two right-half-plane points and no pilot of this structure stabilises it (the 20 kt pair: the least unstable pilot within the
-bounds, above, leaves it at +0.033 1/s, next to the zero's +0.036); or when it is within
-:data:`UNMOVED_RADIUS` (5 %) of an unstable plant pole at any frequency (the loop left it where
-it was). A pole the loop moved near the crossover, or away from the plant's slow pole-zero
-region (a pilot-induced oscillation), is the pilot loop's.
+Which closed-loop poles are the pilot loop's and which the plant's own (the hover phugoid, the
+lateral pair of sideways flight): :mod:`cosim.pilot_poles`, whose names this module re-exports.
 
 Example
 -------
@@ -90,29 +70,30 @@ from functools import cached_property
 
 import numpy as np
 
-from cosim.pilot import precision_pilot_response
+from cosim.pilot_poles import (  # noqa: F401
+    PLANT_POLE_RADIUS,
+    STABILITY_PADE_ORDER,
+    UNMOVED_RADIUS,
+    classify_poles,
+    loop_poles,
+    pade,
+    pilot_loop_max_real,
+    poles_of,
+)
 from cosim.units import DEG_PER_RAD
 
-__all__ = ["PlantResponse", "loop_margins", "pilot_margins", "pilot_margins_batch", "classify_poles", "loop_quality", "loop_poles",
-           "pilot_loop_max_real", "ADEQUATE_PHASE_MARGIN_DEG", "ADEQUATE_GAIN_MARGIN_DB", "PLANT_POLE_RADIUS",
-           "UNMOVED_RADIUS", "MARGIN_OMEGA", "QUALITIES", "STABILITY_PADE_ORDER"]
+# the closed-loop poles (cosim.pilot_poles) are imported here for the loop quality and so that
+# callers find them beside the margins; they are documented in their own module
+__all__ = ["PlantResponse", "loop_margins", "pilot_margins", "pilot_margins_batch", "loop_quality", "unwrap_phase",
+           "ADEQUATE_PHASE_MARGIN_DEG", "ADEQUATE_GAIN_MARGIN_DB", "MARGIN_OMEGA", "QUALITIES", "MEMO_SIZE"]
 
 #: Thresholds of ``adequate`` (see the module docstring for the sources).
 ADEQUATE_PHASE_MARGIN_DEG = 30.0
 ADEQUATE_GAIN_MARGIN_DB = 6.0
-#: A slow closed-loop pole within this fraction of an unstable open-loop plant pole's modulus
-#: is that plant mode's (see the module docstring).
-PLANT_POLE_RADIUS = 0.50
-#: A closed-loop pole within this fraction of an unstable plant pole's modulus is one the pilot
-#: loop did not move at all, at any frequency (e.g. the hover phugoid under a low yaw gain).
-UNMOVED_RADIUS = 0.05
 QUALITIES = ("adequate", "marginal", "unstable")
 #: The grid of the margins on plant data (rad/s): log-spaced, 0.05-60 rad/s, fine enough that
 #: the interpolated crossover is within 0.01 deg of the exact one.
 MARGIN_OMEGA = np.logspace(math.log10(0.05), math.log10(60.0), 1200)
-#: The Pade order whose polynomial roots start Newton's iteration on the exact characteristic
-#: equation in :func:`loop_poles`.
-STABILITY_PADE_ORDER = 6
 
 
 @dataclass(frozen=True)
@@ -168,6 +149,63 @@ class PlantResponse:
         """The plant zeros (1/s) of the plant data (an empty array when measured)."""
         return np.roots(self.record["num"]) if self.record is not None else np.array([], dtype=complex)
 
+    # What follows does not depend on the pilot: computed once per plant, with the very same
+    # numpy calls the per-pilot functions made each time, so every value stays bit for bit.
+    @cached_property
+    def s(self):
+        """``j omega`` on the grid (1/s), as :func:`cosim.pilot.precision_pilot_response` forms it."""
+        return 1j * np.asarray(self.omega_rad_s, dtype=float)
+
+    @cached_property
+    def log_omega(self):
+        """``ln omega`` on the grid (the margins interpolate linearly in it)."""
+        return np.log(np.asarray(self.omega_rad_s, dtype=float))
+
+    def pilot_fixed_factors(self, tau_s, TN_s):
+        """``(exp(-tau s), 1 + TN s)`` on the grid: the pilot's fixed delay and neuromuscular lag."""
+        cache = self.__dict__.setdefault("_fixed_factors", {})
+        key = (float(tau_s), float(TN_s))
+        if key not in cache:
+            cache[key] = (np.exp(-tau_s * self.s), 1 + TN_s * self.s)
+        return cache[key]
+
+    def plant_polynomials(self):
+        """``(den (1 + T_act s), sign, num)`` of the plant data as float arrays (highest power
+        first), or None when measured: the pilot-independent parts of
+        :func:`cosim.pilot_poles.loop_poles`."""
+        if self.record is None:
+            return None
+        cache = self.__dict__
+        if "_plant_polynomials" not in cache:
+            r = self.record
+            den_act = np.convolve(np.asarray(r["den"], dtype=float), [float(r["actuator_tau_s"]), 1.0])
+            cache["_plant_polynomials"] = (den_act, float(r["sign"]), np.asarray(r["num"], dtype=float))
+        return cache["_plant_polynomials"]
+
+    def memo(self):
+        """A dict for the per-pilot results of this plant (:func:`pilot_margins`): a margin fit
+        asks for the same pilot again (SLSQP's line search and its end checks, about 15 % of
+        the calls)."""
+        return self.__dict__.setdefault("_memo", {})
+
+
+def unwrap_phase(angle_rad):
+    """:func:`numpy.unwrap` along the last axis (period 2 pi): the same operations on the same
+    numbers, so the same bits, without its generic argument handling, and the (slow) floating
+    modulo taken only at the jumps, where numpy's correction is not set back to zero."""
+    p = np.asarray(angle_rad)
+    dd = p[..., 1:] - p[..., :-1]
+    ph_correct = np.zeros(dd.shape)
+    jump = ~(abs(dd) < math.pi)
+    if jump.any():
+        d = dd[jump]
+        ddmod = np.mod(d - -math.pi, 2 * math.pi) + -math.pi
+        np.copyto(ddmod, math.pi, where=(ddmod == -math.pi) & (d > 0))
+        ph_correct[jump] = ddmod - d
+    up = np.array(p, copy=True, dtype=float)
+    up[..., 1:] = p[..., 1:] + ph_correct.cumsum(-1)
+    return up
+
 
 def loop_margins(omega_rad_s, L):
     """Margins of a sampled open loop.
@@ -180,10 +218,14 @@ def loop_margins(omega_rad_s, L):
         ``phase_crossover_rad_s``; NaN where there is no crossover of that kind.
     """
     w = np.asarray(omega_rad_s, dtype=float)
-    L = np.asarray(L, dtype=complex)
-    lw = np.log(w)
+    return _margins(np.log(w), np.asarray(L, dtype=complex))
+
+
+def _margins(lw, L):
+    """:func:`loop_margins` with ``ln omega`` given (one loop: a scan over its few crossings is
+    cheaper than :func:`cosim.margins_grid.margins_of_rows`' array bookkeeping, and gives the same numbers)."""
     lm = np.log(np.abs(L))
-    phase = np.unwrap(np.angle(L))
+    phase = unwrap_phase(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
     out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
            "phase_crossover_rad_s": math.nan}
     falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0))
@@ -213,11 +255,29 @@ def loop_margins(omega_rad_s, L):
     return out
 
 
+#: Per-plant memo of :func:`pilot_margins` is cleared when it holds this many pilots.
+MEMO_SIZE = 20000
+
+
 def pilot_margins(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
-    """:func:`loop_margins` of the pilot ``(Kp, TL, TI, tau, TN)`` times ``plant_response``."""
-    w = plant_response.omega_rad_s
-    L = precision_pilot_response(w, Kp, TL_s, TI_s, tau_s, TN_s) * plant_response.response
-    return loop_margins(w, L)
+    """:func:`loop_margins` of the pilot ``(Kp, TL, TI, tau, TN)`` times ``plant_response``.
+
+    The loop is formed exactly as ``precision_pilot_response(w, ...) * P`` (the pilot's fixed
+    factors and ``ln omega`` computed once per plant), and a pilot asked for again is answered
+    from the plant's memo: the same values, bit for bit, as computing them afresh.
+    """
+    memo = plant_response.memo()
+    key = np.array([Kp, TL_s, TI_s, tau_s, TN_s], dtype=float).tobytes()
+    hit = memo.get(key)
+    if hit is None:
+        delay, lag = plant_response.pilot_fixed_factors(tau_s, TN_s)
+        s = plant_response.s
+        L = Kp * (1 + TL_s * s) / (1 + TI_s * s) * delay / lag * plant_response.response
+        hit = _margins(plant_response.log_omega, L)
+        if len(memo) >= MEMO_SIZE:
+            memo.clear()
+        memo[key] = hit
+    return dict(hit)
 
 
 def pilot_margins_batch(plant_response, pilots, tau_s, TN_s, stride=1):
@@ -242,154 +302,37 @@ def pilot_margins_batch(plant_response, pilots, tau_s, TN_s, stride=1):
         of that kind).
     """
     x = np.atleast_2d(np.asarray(pilots, dtype=float))
-    w = plant_response.omega_rad_s[::stride]
-    s = 1j * w[None, :]
+    cache = plant_response.__dict__.setdefault("_batch_factors", {})
+    key = (float(tau_s), float(TN_s), int(stride))
+    if key not in cache:
+        w = plant_response.omega_rad_s[::stride]
+        s = 1j * w[None, :]
+        # the delay, the neuromuscular lag and the plant are common to every pilot (and call)
+        cache[key] = s, (np.exp(-tau_s * s) / (1 + TN_s * s) * plant_response.response[None, ::stride])
+    s, common = cache[key]
     kp, tl, ti = x[:, :1], x[:, 1:2], x[:, 2:3]
-    # the delay, the neuromuscular lag and the plant are common to every pilot
-    common = (np.exp(-tau_s * s) / (1 + TN_s * s) * plant_response.response[None, ::stride])
     L = kp * (1 + tl * s) / (1 + ti * s) * common
     lm = np.log(np.abs(L))
-    phase = np.unwrap(np.angle(L), axis=1)
+    phase = unwrap_phase(np.arctan2(L.imag, L.real))
+    n = len(x)
+    # each margin only where it is taken (a crossing), element by element the same arithmetic
+    # as on the whole array; the smallest per row, NaN where a row has none
     with np.errstate(divide="ignore", invalid="ignore"):
-        falls = (lm[:, :-1] >= 0.0) & (lm[:, 1:] < 0.0)
-        f = lm[:, :-1] / (lm[:, :-1] - lm[:, 1:])
-        ph = phase[:, :-1] + f * (phase[:, 1:] - phase[:, :-1])
+        r, i = np.nonzero((lm[:, :-1] >= 0.0) & (lm[:, 1:] < 0.0))
+        f = lm[r, i] / (lm[r, i] - lm[r, i + 1])
+        ph = phase[r, i] + f * (phase[r, i + 1] - phase[r, i])
         pm = (ph * DEG_PER_RAD + 360.0) % 360.0 - 180.0
-        pm = np.where(pm == -180.0, 180.0, pm)
-        pm_min = np.where(falls, pm, np.inf).min(axis=1)
+        pm_min = np.full(n, np.inf)
+        np.minimum.at(pm_min, r, np.where(pm == -180.0, 180.0, pm))
         k = np.floor((phase + math.pi) / (2.0 * math.pi))
-        cross = k[:, :-1] != k[:, 1:]
-        target = np.maximum(k[:, :-1], k[:, 1:]) * 2.0 * math.pi - math.pi
-        g = (target - phase[:, :-1]) / (phase[:, 1:] - phase[:, :-1])
-        mag = lm[:, :-1] + g * (lm[:, 1:] - lm[:, :-1])
+        r, i = np.nonzero(k[:, :-1] != k[:, 1:])
+        target = np.maximum(k[r, i], k[r, i + 1]) * 2.0 * math.pi - math.pi
+        g = (target - phase[r, i]) / (phase[r, i + 1] - phase[r, i])
+        mag = lm[r, i] + g * (lm[r, i + 1] - lm[r, i])
         gm = -20.0 * mag / math.log(10.0)
-        gm_min = np.where(cross & (mag < 0.0), gm, np.inf).min(axis=1)
+        gm_min = np.full(n, np.inf)
+        np.minimum.at(gm_min, r, np.where(mag < 0.0, gm, np.inf))
     return np.where(np.isinf(pm_min), np.nan, pm_min), np.where(np.isinf(gm_min), np.nan, gm_min)
-
-
-def _pade(tau_s, order):
-    """Numerator and denominator (highest power first) of the ``(order, order)`` Pade
-    approximant of ``exp(-tau s)``: ``c_k = (2n - k)! n! / ((2n)! k! (n - k)!)``."""
-    n = order
-    c = [math.factorial(2 * n - k) * math.factorial(n) / (math.factorial(2 * n) * math.factorial(k)
-                                                          * math.factorial(n - k)) for k in range(n + 1)]
-    den = np.array([c[k] * tau_s ** k for k in range(n, -1, -1)])
-    num = np.array([c[k] * (-tau_s) ** k for k in range(n, -1, -1)])
-    return num, den
-
-
-def loop_poles(record, Kp, TL_s, TI_s, tau_s, TN_s, pade_order=STABILITY_PADE_ORDER):
-    r"""Closed-loop poles (1/s) of the pilot loop on plant data, the delay exact.
-
-    ``1 + Y_p P = 0`` is the quasi-polynomial equation
-
-    .. math:: f(s) = D(s) + N(s)\,e^{-\tau s} = 0, \quad
-              D = \mathrm{den}\,(1 + T_{act} s)(1 + T_I s)(1 + T_N s), \quad
-              N = \mathrm{sign}\,K_p\,\mathrm{num}\,(1 + T_L s),
-
-    of retarded type (``deg N < deg D``): it has infinitely many roots, but only finitely many
-    in any half plane ``Re s > c``, the others running off to the left as ``Re s ~ -(k/tau)
-    ln|s|`` with ``k`` the relative degree (Bellman and Cooke, *Differential-Difference
-    Equations*, 1963), so the rightmost roots, which decide stability, are the slow ones a Pade
-    approximant finds. The roots of ``D Q_d + N Q_n`` (``Q_n/Q_d`` the Pade approximant of
-    order ``pade_order``) start Newton's iteration on the exact ``f``; a root is kept refined
-    when the iteration converges to a relative residual below 1e-10 (near the Pade roots' own
-    spurious ones, ``|tau s|`` of the order of ``pade_order``, it need not, and those are
-    left as found: far left of the slow poles that matter).
-
-    Returns
-    -------
-    numpy.ndarray of complex
-        The roots, the exact-delay ones refined.
-    """
-    conv = np.convolve
-    D = conv(conv(np.asarray(record["den"], dtype=float), [float(record["actuator_tau_s"]), 1.0]),
-             conv([TI_s, 1.0], [TN_s, 1.0]))
-    N = float(record["sign"]) * Kp * conv(np.asarray(record["num"], dtype=float), [TL_s, 1.0])
-    if tau_s <= 0.0:
-        return np.roots(np.polyadd(D, N))
-    qn, qd = _pade(tau_s, pade_order)
-    roots = np.roots(np.polyadd(conv(D, qd), conv(N, qn))).astype(complex)
-    # Newton on the exact f, all roots near enough to be refined at once: powers of s once per
-    # iteration give D, N and their derivatives as four dot products
-    keep = np.flatnonzero(np.abs(tau_s * roots) < 0.5 * pade_order)
-    s = roots[keep]
-    nD, nN = D.size - 1, N.size - 1
-    dD, dN = D[:-1] * np.arange(nD, 0, -1), N[:-1] * np.arange(nN, 0, -1)
-    for _ in range(6):
-        V = s[:, None] ** np.arange(nD, -1, -1)
-        Dv, Nv = V @ D, V[:, nD - nN:] @ N
-        e = np.exp(-tau_s * s)
-        f = Dv + Nv * e
-        step = f / (V[:, 1:] @ dD + e * (V[:, nD - nN + 1:] @ dN - tau_s * Nv))
-        s = s - step
-        if np.all(np.abs(step) <= 1e-13 * (1.0 + np.abs(s))):
-            break
-    V = s[:, None] ** np.arange(nD, -1, -1)
-    Dv, Nv = V @ D, (V[:, nD - nN:] @ N) * np.exp(-tau_s * s)
-    ok = np.abs(Dv + Nv) <= 1e-10 * (np.abs(Dv) + np.abs(Nv))
-    roots[keep[ok]] = s[ok]
-    return roots
-
-
-def pilot_loop_max_real(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crossover_rad_s):
-    """The largest real part (1/s) of the pilot loop's closed-loop poles (exact delay,
-    :func:`loop_poles`), the plant's own unstable modes left out (:func:`classify_poles`);
-    ``-inf`` when the pilot loop has no pole, NaN without plant data."""
-    if plant_response.record is None:
-        return math.nan
-    cl = loop_poles(plant_response.record, Kp, TL_s, TI_s, tau_s, TN_s)
-    pilot, _ = classify_poles(cl, plant_response.plant_poles, crossover_rad_s, plant_response.plant_zeros)
-    return float(np.max(pilot.real)) if pilot.size else -math.inf
-
-
-def classify_poles(closed_loop_poles, plant_poles, crossover_rad_s, plant_zeros=()):
-    """Split closed-loop poles (1/s) into the pilot loop's and the plant's own.
-
-    Parameters
-    ----------
-    closed_loop_poles, plant_poles : array_like of complex
-        The pilot loop's closed-loop poles and the open-loop plant poles (1/s).
-    crossover_rad_s : float
-        The loop's gain crossover (rad/s); NaN or None for none.
-    plant_zeros : array_like of complex, optional
-        The plant zeros (1/s): a pole held between an unstable plant pole and a
-        right-half-plane zero is the plant's own (see the module docstring).
-
-    Returns
-    -------
-    (numpy.ndarray, numpy.ndarray)
-        The pilot loop's poles and the plant's own (see the module docstring for the rule).
-
-    Example
-    -------
-    >>> pilot, own = classify_poles([0.06 + 0.30j, -2.0], [0.217 + 0.16j, -0.37], 1.5,
-    ...                             [0.036 + 0.434j])
-    >>> own, pilot
-    (array([0.06+0.3j]), array([-2.+0.j]))
-    """
-    cl = np.asarray(closed_loop_poles, dtype=complex)
-    ol = np.asarray(plant_poles, dtype=complex)
-    zr = np.asarray(plant_zeros, dtype=complex)
-    wc = crossover_rad_s if crossover_rad_s and math.isfinite(crossover_rad_s) else math.inf
-    rhp_zeros = zr[zr.real > 0.0]
-    own = np.zeros(cl.size, dtype=bool)
-    for i, p in enumerate(cl):
-        if not ol.size:
-            continue
-        d = np.abs(ol - p)
-        j = int(np.argmin(d))
-        if ol[j].real < 0.0:
-            continue
-        # the plant's own: a pole the loop leaves where it was (within UNMOVED_RADIUS), or a
-        # slow one below half the crossover still near its open-loop place, or one on its way
-        # from that pole to a slow right-half-plane zero (the branch ends there: no gain of
-        # this loop takes it out of the right half plane)
-        gap = np.abs(rhp_zeros - ol[j])
-        held = bool(np.any((d[j] <= gap) & (np.abs(rhp_zeros - p) <= gap)))
-        own[i] = (d[j] <= UNMOVED_RADIUS * abs(ol[j]) or (abs(p) < 0.5 * wc and d[j] <= PLANT_POLE_RADIUS * abs(ol[j]))
-                  or held)
-    return cl[~own], cl[own]
 
 
 def _pole_text(poles):

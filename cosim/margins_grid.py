@@ -1,0 +1,268 @@
+"""Margins and pilot-loop stability of many pilots at once, for grids over (Kp, TL, TI).
+
+:mod:`cosim.margins` computes one pilot at a time, as SLSQP asks for them. A picture of the
+cost landscape (:mod:`cosim.landscape`) or the search for the pilot that comes closest to the
+margins (:func:`cosim.fit.constraints.best_reachable`) asks for thousands of pilots that are
+known in advance; here the same quantities are formed for all of them at once by numpy
+broadcasting (pilots along the first axis, frequencies or roots along the last).
+
+- :func:`pilot_margins_grid` repeats :func:`cosim.margins.pilot_margins` operation for
+  operation on rows of a 2-D array, the crossings chosen as the point function chooses them
+  (the first of the smallest) and their frequencies by ``math.exp`` as there. Measured on the
+  study's plants it equals the point function bit for bit (tests/test_margins_grid.py); it is
+  not proved to, since numpy may pick other SIMD kernels for other array shapes.
+- :func:`pilot_loop_max_real_grid` finds the exact-delay closed-loop poles of
+  :func:`cosim.pilot_poles.loop_poles` for every pilot: Pade polynomials built by broadcasting,
+  their roots as the eigenvalues of a stack of companion matrices (what :func:`numpy.roots`
+  does for one), Newton's iteration on the exact characteristic equation for all roots at
+  once, and :func:`cosim.pilot_poles.classify_poles`'s rule as array comparisons. The polynomial
+  products and sums run in another order than :func:`numpy.convolve`'s, so the poles agree
+  with the point function to rounding (about 1e-12 relative), not bit for bit.
+
+Example
+-------
+>>> from cosim.margins import PlantResponse, pilot_margins
+>>> pr = PlantResponse.from_record({"num": [4.0], "den": [1.0, 2.0, 0.0], "actuator_tau_s": 0.05, "sign": 1})
+>>> g = pilot_margins_grid(pr, [[0.1], [0.2]], [0.3, 0.5], 0.5, 0.15, 0.1)   # 2 x 2 pilots
+>>> g["phase_margin_deg"].shape
+(2, 2)
+>>> bool(g["phase_margin_deg"][1, 0] == pilot_margins(pr, 0.2, 0.3, 0.5, 0.15, 0.1)["phase_margin_deg"])
+True
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cosim.margins import unwrap_phase
+from cosim.pilot_poles import PLANT_POLE_RADIUS, STABILITY_PADE_ORDER, UNMOVED_RADIUS, pade
+from cosim.units import DEG_PER_RAD
+
+__all__ = ["margins_of_rows", "pilot_margins_grid", "pilot_loop_max_real_grid", "loop_poles_grid", "CHUNK"]
+
+#: Pilots per block of the frequency-domain arrays (1200 frequencies each): about 1.2 MB a block, inside the cache.
+CHUNK = 64
+
+_KEYS = ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB", "phase_crossover_rad_s")
+
+
+def _pilots(Kp, TL_s, TI_s):
+    """The three parameters broadcast to one shape, and that shape."""
+    kp, tl, ti = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (Kp, TL_s, TI_s)))
+    return kp.ravel(), tl.ravel(), ti.ravel(), kp.shape
+
+
+def _first_smallest(rows, values, n):
+    """Per row (``rows`` ascending, each row's entries in increasing frequency), the position in
+    ``values`` of the smallest, the first of equals (what a scan keeping a strict ``<`` finds),
+    and which of the ``n`` rows have any."""
+    order = np.lexsort((values, rows))  # stable: equals stay in increasing frequency
+    first = order[np.r_[True, rows[order][1:] != rows[order][:-1]]] if rows.size else order
+    has = np.zeros(n, dtype=bool)
+    has[rows[first]] = True
+    return first, has
+
+
+def _exp(values):
+    # math.exp for the crossover frequencies (numpy's SIMD exp may differ from libm's in the
+    # last bit): one home for how they are computed, a few per loop
+    return np.array([math.exp(v) for v in values.tolist()], dtype=float)
+
+
+def margins_of_rows(log_omega, L):
+    """:func:`loop_margins` of each row of ``L`` (n, m) on one grid (``ln omega``, m values).
+
+    Every crossing is interpolated element by element with the same arithmetic (so, in IEEE
+    floating point, the same bits) whether one loop or many are asked for; a row's margin is the
+    smallest over its crossings, the first (lowest frequency) of equals.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``phase_margin_deg``, ``crossover_rad_s``, ``gain_margin_dB``, ``phase_crossover_rad_s``
+        of each row, NaN where there is no crossing of that kind.
+    """
+    lw = log_omega
+    lm = np.log(np.abs(L))
+    phase = unwrap_phase(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
+    n = L.shape[0]
+    out = {k: np.full(n, math.nan) for k in ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB",
+                                                "phase_crossover_rad_s")}
+    # gain crossovers: |L| falling through 1
+    r, i = np.nonzero((lm[:, :-1] >= 0.0) & (lm[:, 1:] < 0.0))
+    a, b = lm[r, i], lm[r, i + 1]
+    f = a / (a - b)
+    ph = phase[r, i] + f * (phase[r, i + 1] - phase[r, i])
+    pm = (ph * DEG_PER_RAD + 180.0 + 180.0) % 360.0 - 180.0
+    pm = np.where(pm == -180.0, 180.0, pm)
+    first, has = _first_smallest(r, pm, n)
+    out["phase_margin_deg"][has] = pm[first]
+    j = i[first]
+    out["crossover_rad_s"][has] = _exp(lw[j] + f[first] * (lw[j + 1] - lw[j]))
+    # phase crossovers: angle + pi through a multiple of 2 pi, where |L| < 1
+    k = np.floor((phase + math.pi) / (2.0 * math.pi))
+    r, i = np.nonzero(k[:, :-1] != k[:, 1:])
+    target = np.maximum(k[r, i], k[r, i + 1]) * 2.0 * math.pi - math.pi
+    g = (target - phase[r, i]) / (phase[r, i + 1] - phase[r, i])
+    mag = lm[r, i] + g * (lm[r, i + 1] - lm[r, i])
+    below = mag < 0.0
+    r, i, g, mag = r[below], i[below], g[below], mag[below]
+    gm = -20.0 * mag / math.log(10.0)
+    first, has = _first_smallest(r, gm, n)
+    out["gain_margin_dB"][has] = gm[first]
+    j = i[first]
+    out["phase_crossover_rad_s"][has] = _exp(lw[j] + g[first] * (lw[j + 1] - lw[j]))
+    return out
+
+
+def _margins_block(plant_response, kp, tl, ti, tau_s, TN_s):
+    delay, lag = plant_response.pilot_fixed_factors(tau_s, TN_s)
+    s = plant_response.s[None, :]
+    L = kp[:, None] * (1 + tl[:, None] * s) / (1 + ti[:, None] * s) * delay / lag * plant_response.response
+    return margins_of_rows(plant_response.log_omega, L)
+
+
+def pilot_margins_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
+    """:func:`cosim.margins.pilot_margins` of many pilots at once.
+
+    Parameters
+    ----------
+    plant_response : cosim.margins.PlantResponse
+    Kp, TL_s, TI_s : array_like
+        Gain (-), lead and lag (s), broadcast against each other (e.g. a meshgrid, or rows).
+    tau_s, TN_s : float
+        The fixed delay and neuromuscular lag (s).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``phase_margin_deg``, ``crossover_rad_s``, ``gain_margin_dB``,
+        ``phase_crossover_rad_s``, each of the broadcast shape (NaN where there is no crossover
+        of that kind), as :func:`cosim.margins.loop_margins` defines them.
+    """
+    kp, tl, ti, shape = _pilots(Kp, TL_s, TI_s)
+    out = {k: np.empty(kp.size) for k in _KEYS}
+    for a in range(0, kp.size, CHUNK):
+        block = _margins_block(plant_response, kp[a:a + CHUNK], tl[a:a + CHUNK], ti[a:a + CHUNK], tau_s, TN_s)
+        for k in _KEYS:
+            out[k][a:a + CHUNK] = block[k]
+    return {k: v.reshape(shape) for k, v in out.items()}
+
+
+def _conv(a, b):
+    """Row-wise polynomial products of (n, p) and (n, q) coefficient arrays (highest power first)."""
+    n, p = a.shape
+    q = b.shape[1]
+    out = np.zeros((n, p + q - 1), dtype=np.result_type(a, b))
+    for j in range(q):
+        out[:, j:j + p] += a * b[:, j:j + 1]
+    return out
+
+
+def _horner(c, s):
+    """Polynomials (rows of ``c``, highest power first) at the points ``s`` (n, r)."""
+    v = np.zeros_like(s)
+    for k in range(c.shape[1]):
+        v = v * s + c[:, k:k + 1]
+    return v
+
+
+def loop_poles_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, pade_order=STABILITY_PADE_ORDER):
+    """:func:`cosim.pilot_poles.loop_poles` of many pilots (1-D arrays of one length ``n``).
+
+    Returns
+    -------
+    numpy.ndarray of complex, shape (n, r)
+        Every pilot's closed-loop poles (1/s), the exact-delay ones refined by Newton's iteration
+        (a root is kept refined when its relative residual ends below 1e-10, as in the point
+        function).
+    """
+    den_act, sign, num = plant_response.plant_polynomials()
+    kp, tl, ti = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (Kp, TL_s, TI_s))
+    n = kp.size
+    ones = np.ones(n)
+    D = _conv(np.broadcast_to(den_act, (n, den_act.size)), np.stack([ti * TN_s, ti + TN_s, ones], axis=1))
+    N = _conv((sign * kp)[:, None] * num[None, :], np.stack([tl, ones], axis=1))
+    if tau_s > 0.0:
+        qn, qd = pade(float(tau_s), int(pade_order))
+        a, b = _conv(D, np.broadcast_to(qd, (n, qd.size))), _conv(N, np.broadcast_to(qn, (n, qn.size)))
+    else:
+        a, b = D, N
+    char = a.copy()
+    char[:, char.shape[1] - b.shape[1]:] += b
+    # numpy.roots for a stack: the companion matrices' eigenvalues (the leading coefficient,
+    # den's times T_act T_I T_N, is never zero; a zero constant term, a root at the origin, is
+    # one more eigenvalue of the same matrix)
+    deg = char.shape[1] - 1
+    comp = np.zeros((n, deg, deg))
+    comp[:, 0, :] = -char[:, 1:] / char[:, :1]
+    comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+    roots = np.linalg.eigvals(comp).astype(complex)
+    if tau_s <= 0.0:
+        return roots
+    dD, dN = _derivative(D), _derivative(N)
+    keep = np.abs(tau_s * roots) < 0.5 * pade_order
+    s = np.where(keep, roots, 0.0)
+    for _ in range(6):
+        e = np.exp(-tau_s * s)
+        Nv = _horner(N, s)
+        f = _horner(D, s) + Nv * e
+        step = f / (_horner(dD, s) + e * (_horner(dN, s) - tau_s * Nv))
+        s = s - np.where(keep, step, 0.0)
+    Dv, Nv = _horner(D, s), _horner(N, s) * np.exp(-tau_s * s)
+    ok = keep & (np.abs(Dv + Nv) <= 1e-10 * (np.abs(Dv) + np.abs(Nv)))
+    return np.where(ok, s, roots)
+
+
+def _derivative(c):
+    m = c.shape[1] - 1
+    return c[:, :-1] * np.arange(m, 0, -1)[None, :]
+
+
+def _own(poles, plant_poles, crossover_rad_s):
+    """:func:`cosim.pilot_poles.classify_poles`'s rule on (n, r) poles: True where a pole is the plant's own."""
+    if not plant_poles.size:
+        return np.zeros(poles.shape, dtype=bool)
+    d = np.abs(poles[:, :, None] - plant_poles[None, None, :])
+    j = np.argmin(d, axis=2)
+    dj = np.take_along_axis(d, j[:, :, None], axis=2)[:, :, 0]
+    near = plant_poles[j]
+    wc = np.where(np.isfinite(crossover_rad_s) & (crossover_rad_s != 0), crossover_rad_s, np.inf)
+    radius = np.abs(near)
+    return (near.real >= 0.0) & ((dj <= UNMOVED_RADIUS * radius)
+                                 | ((np.abs(poles) < 0.5 * wc[:, None]) & (dj <= PLANT_POLE_RADIUS * radius)))
+
+
+def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crossover_rad_s):
+    """:func:`cosim.pilot_poles.pilot_loop_max_real` of many pilots at once.
+
+    Parameters
+    ----------
+    plant_response : cosim.margins.PlantResponse
+    Kp, TL_s, TI_s, crossover_rad_s : array_like
+        The pilots (-, s, s) and their crossovers (rad/s, from :func:`pilot_margins_grid`),
+        broadcast against each other.
+    tau_s, TN_s : float
+        The fixed delay and neuromuscular lag (s).
+
+    Returns
+    -------
+    numpy.ndarray
+        The largest real part (1/s) of each pilot loop's poles, the plant's own unstable modes
+        left out; ``-inf`` where the pilot loop has no pole; NaN everywhere without plant data.
+    """
+    kp, tl, ti = (np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (Kp, TL_s, TI_s, crossover_rad_s))))[:3]
+    wc = np.broadcast_to(np.asarray(crossover_rad_s, dtype=float), kp.shape).ravel()
+    shape = kp.shape
+    if plant_response.record is None:
+        return np.full(shape, math.nan)
+    kp, tl, ti = kp.ravel(), tl.ravel(), ti.ravel()
+    out = np.empty(kp.size)
+    for a in range(0, kp.size, CHUNK):
+        sl = slice(a, a + CHUNK)
+        poles = loop_poles_grid(plant_response, kp[sl], tl[sl], ti[sl], tau_s, TN_s)
+        own = _own(poles, plant_response.plant_poles, wc[sl])
+        out[sl] = np.where(own, -np.inf, poles.real).max(axis=1)
+    return out.reshape(shape)
