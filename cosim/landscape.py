@@ -9,7 +9,8 @@ phase-margin contours (0 deg and the required margin) come from the exact-delay 
 response (:mod:`cosim.margins`) on a finer grid, no simulation needed. With an unstable plant
 a phase margin of 0 deg is not the stability boundary (the Nyquist criterion counts
 encirclements), so with plant data the boundary drawn is where the pilot loop's rightmost
-closed-loop pole (exact delay, :func:`cosim.margins.pilot_loop_max_real`) crosses the
+closed-loop pole (exact delay, :func:`cosim.pilot_poles.pilot_loop_max_real`, for the whole grid at once
+by :func:`cosim.margins_grid.pilot_loop_max_real_grid`) crosses the
 imaginary axis; a slice with no stable pilot loop says so in its legend.
 """
 
@@ -19,7 +20,7 @@ import math
 
 import numpy as np
 
-__all__ = ["cost_grid", "write"]
+__all__ = ["cost_grid", "stability_grid", "write"]
 
 
 def cost_grid(plant_spec, reference, options, bounds, TI_s, points=11):
@@ -39,18 +40,35 @@ def cost_grid(plant_spec, reference, options, bounds, TI_s, points=11):
     return kp, tl, J
 
 
+def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
+    """The phase margin and the pilot loop's largest real part over a ``points x points`` grid of
+    Kp and TL at lag ``TI_s`` (s), all pilots at once (:mod:`cosim.margins_grid`).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray, numpy.ndarray or None)
+        ``Kp``, ``TL`` (the axes), the phase margin (deg) and the largest real part (1/s; None
+        without plant data), the last two of shape ``(points, points)``, TL along the first axis.
+    """
+    from cosim.margins_grid import pilot_loop_max_real_grid, pilot_margins_grid
+
+    (k0, k1), (l0, l1) = bounds.as_list()[:2]
+    fk, fl = np.linspace(k0, k1, points), np.linspace(l0, l1, points)
+    K, T = np.meshgrid(fk, fl)
+    m = pilot_margins_grid(plant_response, K, T, TI_s, pilot.tau_s, pilot.TN_s)
+    worst = None
+    if plant_response.record is not None:
+        worst = pilot_loop_max_real_grid(plant_response, K, T, TI_s, pilot.tau_s, pilot.TN_s, m["crossover_rad_s"])
+    return fk, fl, m["phase_margin_deg"], worst
+
+
 def write(plant_spec, reference, options, bounds, plant_response, tracking, margin, path, title="", points=11):
     """landscape.png of one case: ``tracking`` and ``margin`` are the two :class:`cosim.fit.FitResult`."""
     from cosim.figures import save_png, subplots
-    from cosim.margins import pilot_loop_max_real, pilot_margins
 
     ti = tracking.parameters["TI"]
     kp, tl, J = cost_grid(plant_spec, reference, options, bounds, ti, points)
-    (k0, k1), (l0, l1) = bounds.as_list()[:2]
-    fk, fl = np.linspace(k0, k1, 50), np.linspace(l0, l1, 50)
-    p = options.pilot
-    margins = [[pilot_margins(plant_response, k, t, ti, p.tau_s, p.TN_s) for k in fk] for t in fl]
-    pm = np.array([[m["phase_margin_deg"] for m in row] for row in margins])
+    fk, fl, pm, worst = stability_grid(plant_response, bounds, ti, options.pilot)
     fig, ax = subplots(figsize=(7, 5.5))
     levels = np.quantile(J[np.isfinite(J)], np.linspace(0, 1, 15)) if np.isfinite(J).any() else None
     if levels is not None:
@@ -58,10 +76,7 @@ def write(plant_spec, reference, options, bounds, plant_response, tracking, marg
         fig.colorbar(cs, ax=ax, label="log10 cost J (deg^2)")
     need = (margin.constraints or {}).get("min_phase_margin_deg") or 30.0
     pm_clean = np.nan_to_num(pm, nan=180.0)
-    if plant_response.record is not None:
-        worst = np.array([[pilot_loop_max_real(plant_response, k, t, ti, p.tau_s, p.TN_s,
-                                               margins[j][i]["crossover_rad_s"])
-                           for i, k in enumerate(fk)] for j, t in enumerate(fl)])
+    if worst is not None:
         worst = np.clip(np.nan_to_num(worst, nan=0.0, neginf=-10.0), -10.0, 10.0)
         if (worst < 0).any() and (worst >= 0).any():
             c0 = ax.contour(fk, fl, worst, levels=[0.0], colors="r", linewidths=2)
