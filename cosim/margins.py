@@ -65,7 +65,7 @@ Example
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 
 import numpy as np
@@ -181,6 +181,11 @@ class PlantResponse:
             den_act = np.convolve(np.asarray(r["den"], dtype=float), [float(r["actuator_tau_s"]), 1.0])
             cache["_plant_polynomials"] = (den_act, float(r["sign"]), np.asarray(r["num"], dtype=float))
         return cache["_plant_polynomials"]
+
+    def __getstate__(self):
+        # the caches are derived from the fields and rebuilt on first use: a worker process is
+        # sent the plant response, not the memo of every pilot the parent asked about
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
     def memo(self):
         """A dict for the per-pilot results of this plant (:func:`pilot_margins`): a margin fit

@@ -1,0 +1,224 @@
+"""Margins and pilot-loop poles of many pilots at once (cosim.margins_grid) against the point
+functions, on the project's plant data and the side-step level 1 study plant (20 kt sideways,
+an unstable lateral pair); the per-plant caches and the memo of the point functions."""
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cosim.margins import PlantResponse, loop_margins, pilot_margins, unwrap_phase
+from cosim.margins_grid import loop_poles_grid, pilot_loop_max_real_grid, pilot_margins_grid
+from cosim.pilot import precision_pilot_response
+from cosim.pilot_poles import loop_poles, pilot_loop_max_real
+from tests.conftest import ROOT
+
+TAU, TN = 0.15, 0.1
+KEYS = ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB", "phase_crossover_rad_s")
+
+
+def _record(axis):
+    return json.loads((ROOT / "models" / "plants" / f"{axis}.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def sideways_roll():
+    """The side-step level 1 study case's roll plant (trimmed 20 kt sideways)."""
+    from cosim.heli import Helicopter
+    from cosim.heli.outputs import linear_record
+    from cosim.heli.plants import plant_record
+    from cosim.study import characteristic_condition
+
+    c = characteristic_condition("side-step", 1)
+    heli = Helicopter()
+    trim = heli.trim(c["speed_kt"], track_deg=c["track_deg"])
+    _, A, B = linear_record(heli, trim)
+    return plant_record(heli, trim, A, B, "roll")
+
+
+@pytest.fixture(scope="module", params=["pitch", "roll", "yaw", "sideways roll"])
+def record(request, sideways_roll):
+    return sideways_roll if request.param == "sideways roll" else _record(request.param)
+
+
+def _pilots(n=150, seed=3):
+    """The corners of the default bounds, their centre, and random pilots within them."""
+    rng = np.random.default_rng(seed)
+    corners = np.array(list(itertools.product((0.1, 0.3), (0.1, 0.6), (0.1, 1.2))) + [(0.2, 0.35, 0.65)])
+    return np.vstack([corners, np.column_stack([rng.uniform(0.1, 0.3, n), rng.uniform(0.1, 0.6, n),
+                                                rng.uniform(0.1, 1.2, n)])])
+
+
+def _same(a, b):
+    return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+def test_grid_margins_are_the_point_functions_bit_for_bit(record):
+    pr = PlantResponse.from_record(record)
+    X = _pilots()
+    g = pilot_margins_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN)
+    for i, x in enumerate(X):
+        m = pilot_margins(pr, *x, TAU, TN)
+        for k in KEYS:
+            assert _same(g[k][i], m[k]), (k, x, g[k][i], m[k])
+    # and the point function is loop_margins of the pilot times the plant, as it always was
+    for x in X[:12]:
+        L = precision_pilot_response(pr.omega_rad_s, *x, TAU, TN) * pr.response
+        assert all(_same(a, b) for a, b in zip(loop_margins(pr.omega_rad_s, L).values(),
+                                                pilot_margins(pr, *x, TAU, TN).values()))
+
+
+def test_grid_margins_broadcast_a_meshgrid_and_work_on_a_measured_response():
+    rec = _record("yaw")
+    w = np.logspace(-1, 1.5, 60)
+    pr = PlantResponse.from_measurement(w, PlantResponse.from_record(rec, w).response)
+    kp, tl = np.linspace(0.1, 0.3, 5), np.linspace(0.1, 0.6, 4)
+    K, T = np.meshgrid(kp, tl)
+    g = pilot_margins_grid(pr, K, T, 0.4, TAU, TN)
+    assert g["phase_margin_deg"].shape == (4, 5)
+    for j, i in itertools.product(range(4), range(5)):
+        m = pilot_margins(pr, kp[i], tl[j], 0.4, TAU, TN)
+        assert all(_same(g[k][j, i], m[k]) for k in KEYS)
+    assert np.isnan(pilot_loop_max_real_grid(pr, K, T, 0.4, TAU, TN, g["crossover_rad_s"])).all()
+
+
+def test_grid_pilot_loop_max_real_is_the_point_functions_to_rounding(record):
+    pr = PlantResponse.from_record(record)
+    X = _pilots(60)
+    g = pilot_margins_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN)
+    worst = pilot_loop_max_real_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN, g["crossover_rad_s"])
+    for i, x in enumerate(X):
+        exact = pilot_loop_max_real(pr, *x, TAU, TN, g["crossover_rad_s"][i])
+        assert worst[i] == pytest.approx(exact, rel=1e-10, abs=1e-12), x
+    assert np.isfinite(worst).all()
+
+
+def test_the_hover_roll_grid_holds_stable_and_unstable_pilot_loops():
+    # so that the comparison above covers both sides of the landscape's boundary
+    pr = PlantResponse.from_record(_record("roll"))
+    X = _pilots(60)
+    g = pilot_margins_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN)
+    worst = pilot_loop_max_real_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN, g["crossover_rad_s"])
+    assert (worst < 0).any() and (worst > 0).any()
+
+
+def test_grid_poles_are_the_point_functions_roots(record):
+    pr = PlantResponse.from_record(record)
+    X = _pilots(20)
+    for tau in (TAU, 0.25, 0.0):
+        poles = loop_poles_grid(pr, X[:, 0], X[:, 1], X[:, 2], tau, TN)
+        for i, x in enumerate(X):
+            exact = np.sort_complex(loop_poles(record, *x, tau, TN))
+            assert np.sort_complex(poles[i]) == pytest.approx(exact, rel=1e-9, abs=1e-9)
+
+
+def test_the_sideways_roll_grid_has_no_stable_pilot_loop(sideways_roll):
+    # the study's side-step level 1 plant: no pilot within the bounds makes the pilot loop stable
+    # (cosim.pilot_poles' docstring), which the landscape's legend says instead of a boundary
+    from cosim.fit import Bounds
+    from cosim.landscape import stability_grid
+    from cosim.settings import PilotSettings
+
+    pr = PlantResponse.from_record(sideways_roll)
+    fk, fl, pm, worst = stability_grid(pr, Bounds(), 0.1, PilotSettings(), points=12)
+    assert pm.shape == worst.shape == (12, 12)
+    assert (worst > 0).all()
+    j, i = 5, 7
+    m = pilot_margins(pr, fk[i], fl[j], 0.1, TAU, TN)
+    assert pm[j, i] == m["phase_margin_deg"]
+    assert worst[j, i] == pytest.approx(pilot_loop_max_real(pr, fk[i], fl[j], 0.1, TAU, TN, m["crossover_rad_s"]),
+                                        rel=1e-10)
+
+
+def test_unwrap_phase_is_numpys_bit_for_bit():
+    rng = np.random.default_rng(0)
+    pr = PlantResponse.from_record(_record("roll"))
+    L = precision_pilot_response(pr.omega_rad_s, 0.3, 0.6, 0.1, 0.25, TN) * pr.response
+    cases = [np.angle(L), rng.uniform(-math.pi, math.pi, (4, 500)),
+             np.array([0.0, math.pi, 0.0, -math.pi, 2 * math.pi, np.nan, 1.0, -3.0])]
+    for p in cases:
+        assert np.array_equal(unwrap_phase(p), np.unwrap(p, axis=-1), equal_nan=True)
+
+
+def test_the_memo_answers_a_pilot_asked_again_with_a_copy_of_the_same_values():
+    pr = PlantResponse.from_record(_record("pitch"))
+    a = pilot_margins(pr, 0.2, 0.4, 0.3, TAU, TN)
+    a["phase_margin_deg"] = -1.0  # a caller's change does not reach the memo
+    b, c = pilot_margins(pr, 0.2, 0.4, 0.3, TAU, TN), pilot_margins(PlantResponse.from_record(_record("pitch")),
+                                                                     0.2, 0.4, 0.3, TAU, TN)
+    assert b == c and b["phase_margin_deg"] > 0
+    assert pilot_margins(pr, 0.2, 0.4, 0.3, 0.2, TN) != b  # the fixed settings are part of the key
+
+
+def test_best_reachable_is_the_point_by_point_search(sideways_roll):
+    """best_reachable's grids run for all pilots at once; its answer is what the search one pilot
+    at a time gives (that search written out here, as it was before the grids)."""
+    from scipy.optimize import minimize
+
+    from cosim.fit import Bounds, MarginConstraints
+    from cosim.fit.constraints import best_reachable
+    from cosim.settings import PilotSettings
+
+    pilot, bounds = PilotSettings(), Bounds()
+    lims = bounds.as_list()
+    lo, hi = np.array([b[0] for b in lims]), np.array([b[1] for b in lims])
+
+    def maximise(fun, grid, values):
+        x0 = grid[int(np.argmax(values))]
+        res = minimize(lambda z: -fun(np.clip(lo + (hi - lo) * z, lo, hi)), (x0 - lo) / (hi - lo),
+                       method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-6, "maxiter": 2000})
+        x = np.clip(lo + (hi - lo) * res.x, lo, hi)
+        return x0 if fun(x) < fun(x0) else x
+
+    for rec, expect in ((sideways_roll, "stability"), (_record("yaw"), "margins")):
+        limits = MarginConstraints(30.0, 6.0, PlantResponse.from_record(rec))
+
+        def margin_slack(x):
+            return min(limits.margin_values(x, pilot)[0], default=0.0)
+
+        def stability_slack(x):
+            m = pilot_margins(limits.plant, *x, pilot.tau_s, pilot.TN_s)
+            return limits.stability_value(x, pilot, m["crossover_rad_s"])
+
+        axes = [np.linspace(a, b, 5) for a, b in lims]
+        grid = np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
+        values = np.array([margin_slack(g) for g in grid])
+        x = maximise(margin_slack, grid, values)
+        if values.max() >= 0.0:
+            keep = values >= 0.0
+            x = maximise(lambda z: stability_slack(z) + 1e3 * min(0.0, margin_slack(z)), grid[keep],
+                         np.array([stability_slack(g) for g in grid[keep]]))
+        coarse = np.array(np.meshgrid(*[a[::2] for a in axes], indexing="ij")).reshape(3, -1).T
+        stab = np.array([stability_slack(g) for g in coarse])
+        s = maximise(stability_slack, coarse, stab) if stab.max() < 0.0 else coarse[int(np.argmax(stab))]
+        b = best_reachable(limits, bounds, pilot, points=5)
+        assert b["limited_by"] == expect
+        assert [b["Kp"], b["TL"], b["TI"]] == [float(v) for v in x]
+        assert [b["best_stability"][k] for k in ("Kp", "TL", "TI")] == [float(v) for v in s]
+        m = pilot_margins(limits.plant, *x, pilot.tau_s, pilot.TN_s)
+        assert b["phase_margin_deg"] == m["phase_margin_deg"] and b["gain_margin_dB"] == m["gain_margin_dB"]
+
+
+def test_a_pickled_plant_response_leaves_its_caches_behind():
+    import pickle
+
+    pr = PlantResponse.from_record(_record("roll"))
+    a = pilot_margins(pr, 0.2, 0.4, 0.3, TAU, TN)
+    pr.plant_polynomials()
+    q = pickle.loads(pickle.dumps(pr))
+    assert sorted(q.__dict__) == ["omega_rad_s", "record", "response", "source"]
+    assert pilot_margins(q, 0.2, 0.4, 0.3, TAU, TN) == a
+    assert pilot_loop_max_real(q, 0.2, 0.4, 0.3, TAU, TN, a["crossover_rad_s"]) == pilot_loop_max_real(
+        pr, 0.2, 0.4, 0.3, TAU, TN, a["crossover_rad_s"])
+
+
+def test_docstring_examples():
+    import doctest
+
+    from cosim import margins, margins_grid
+
+    for module in (margins, margins_grid):
+        result = doctest.testmod(module)
+        assert result.attempted > 0 and result.failed == 0
