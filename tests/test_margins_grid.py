@@ -14,6 +14,7 @@ from cosim.margins_grid import loop_poles_grid, pilot_loop_max_real_grid, pilot_
 from cosim.pilot import precision_pilot_response
 from cosim.pilot_poles import loop_poles, pilot_loop_max_real
 from tests.conftest import ROOT
+from tests.test_margins import sideways_20kt_roll  # noqa: F401 - a fixture, used by sideways_roll below
 
 TAU, TN = 0.15, 0.1
 KEYS = ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB", "phase_crossover_rad_s")
@@ -24,18 +25,9 @@ def _record(axis):
 
 
 @pytest.fixture(scope="module")
-def sideways_roll():
-    """The side-step level 1 study case's roll plant (trimmed 20 kt sideways)."""
-    from cosim.heli import Helicopter
-    from cosim.heli.outputs import linear_record
-    from cosim.heli.plants import plant_record
-    from cosim.study import characteristic_condition
-
-    c = characteristic_condition("side-step", 1)
-    heli = Helicopter()
-    trim = heli.trim(c["speed_kt"], track_deg=c["track_deg"])
-    _, A, B = linear_record(heli, trim)
-    return plant_record(heli, trim, A, B, "roll")
+def sideways_roll(sideways_20kt_roll):  # noqa: F811 - the fixture imported above
+    """The side-step level 1 study case's roll plant (trimmed 20 kt sideways, an unstable pair)."""
+    return sideways_20kt_roll
 
 
 @pytest.fixture(scope="module", params=["pitch", "roll", "yaw", "sideways roll"])
