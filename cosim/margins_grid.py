@@ -221,7 +221,7 @@ def _derivative(c):
     return c[:, :-1] * np.arange(m, 0, -1)[None, :]
 
 
-def _own(poles, plant_poles, crossover_rad_s):
+def _own(poles, plant_poles, crossover_rad_s, plant_zeros):
     """:func:`cosim.pilot_poles.classify_poles`'s rule on (n, r) poles: True where a pole is the plant's own."""
     if not plant_poles.size:
         return np.zeros(poles.shape, dtype=bool)
@@ -231,8 +231,13 @@ def _own(poles, plant_poles, crossover_rad_s):
     near = plant_poles[j]
     wc = np.where(np.isfinite(crossover_rad_s) & (crossover_rad_s != 0), crossover_rad_s, np.inf)
     radius = np.abs(near)
-    return (near.real >= 0.0) & ((dj <= UNMOVED_RADIUS * radius)
-                                 | ((np.abs(poles) < 0.5 * wc[:, None]) & (dj <= PLANT_POLE_RADIUS * radius)))
+    own = (dj <= UNMOVED_RADIUS * radius) | ((np.abs(poles) < 0.5 * wc[:, None]) & (dj <= PLANT_POLE_RADIUS * radius))
+    # held between the unstable plant pole and a right-half-plane zero (the branch ends there)
+    zeros = plant_zeros[plant_zeros.real > 0.0]
+    if zeros.size:
+        gap = np.abs(zeros[None, None, :] - near[:, :, None])
+        own |= ((dj[:, :, None] <= gap) & (np.abs(zeros[None, None, :] - poles[:, :, None]) <= gap)).any(axis=2)
+    return (near.real >= 0.0) & own
 
 
 def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crossover_rad_s):
@@ -263,6 +268,6 @@ def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crosso
     for a in range(0, kp.size, CHUNK):
         sl = slice(a, a + CHUNK)
         poles = loop_poles_grid(plant_response, kp[sl], tl[sl], ti[sl], tau_s, TN_s)
-        own = _own(poles, plant_response.plant_poles, wc[sl])
+        own = _own(poles, plant_response.plant_poles, wc[sl], plant_response.plant_zeros)
         out[sl] = np.where(own, -np.inf, poles.real).max(axis=1)
     return out.reshape(shape)

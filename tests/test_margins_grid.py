@@ -106,9 +106,9 @@ def test_grid_poles_are_the_point_functions_roots(record):
             assert np.sort_complex(poles[i]) == pytest.approx(exact, rel=1e-9, abs=1e-9)
 
 
-def test_the_sideways_roll_grid_has_no_stable_pilot_loop(sideways_roll):
-    # the study's side-step level 1 plant: no pilot within the bounds makes the pilot loop stable
-    # (cosim.pilot_poles' docstring), which the landscape's legend says instead of a boundary
+def test_the_landscape_stability_grid_is_the_point_functions(sideways_roll):
+    # the study's side-step level 1 plant at the landscape's slice: every point of the grid as
+    # the point functions give it, the boundary (a sign change of the largest real part) within it
     from cosim.fit import Bounds
     from cosim.landscape import stability_grid
     from cosim.settings import PilotSettings
@@ -116,12 +116,12 @@ def test_the_sideways_roll_grid_has_no_stable_pilot_loop(sideways_roll):
     pr = PlantResponse.from_record(sideways_roll)
     fk, fl, pm, worst = stability_grid(pr, Bounds(), 0.1, PilotSettings(), points=12)
     assert pm.shape == worst.shape == (12, 12)
-    assert (worst > 0).all()
-    j, i = 5, 7
-    m = pilot_margins(pr, fk[i], fl[j], 0.1, TAU, TN)
-    assert pm[j, i] == m["phase_margin_deg"]
-    assert worst[j, i] == pytest.approx(pilot_loop_max_real(pr, fk[i], fl[j], 0.1, TAU, TN, m["crossover_rad_s"]),
-                                        rel=1e-10)
+    assert (worst < 0).any() and (worst > 0).any()
+    for j, i in itertools.product(range(12), range(12)):
+        m = pilot_margins(pr, fk[i], fl[j], 0.1, TAU, TN)
+        assert _same(pm[j, i], m["phase_margin_deg"])
+        exact = pilot_loop_max_real(pr, fk[i], fl[j], 0.1, TAU, TN, m["crossover_rad_s"])
+        assert worst[j, i] == pytest.approx(exact, rel=1e-10, abs=1e-12)
 
 
 def test_unwrap_phase_is_numpys_bit_for_bit():
