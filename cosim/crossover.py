@@ -111,23 +111,22 @@ def closed_loop_poles(parameters, num, den, actuator_tau_s, sign, pade_order=PAD
 
     The phase margin alone does not tell whether the loop is stable when the plant itself is
     unstable (the hover phugoid) or when ``|L|`` crosses 1 more than once; the poles do. The
-    delay is replaced here by a Pade approximant of order ``pade_order`` (python-control).
+    delay is replaced here by a Pade approximant of order ``pade_order``; the series connection
+    is formed in state space (no high-order polynomials), python-control's steps taken in numpy
+    alone (:mod:`cosim.seriesloop`: the same poles, without a second of importing).
     """
-    import control as ct
+    from cosim.seriesloop import feedback_poles, pade
 
     p = parameters
     blocks = [
-        ct.tf(sign * np.asarray(num, dtype=float), np.asarray(den, dtype=float)),
-        ct.tf([1.0], [actuator_tau_s, 1.0]),
-        ct.tf([p["Kp"] * p["TL"], p["Kp"]], [p["TI"], 1.0]),
-        ct.tf([1.0], [p["TN"], 1.0]),
+        (sign * np.asarray(num, dtype=float), np.asarray(den, dtype=float)),
+        ([1.0], [actuator_tau_s, 1.0]),
+        ([p["Kp"] * p["TL"], p["Kp"]], [p["TI"], 1.0]),
+        ([1.0], [p["TN"], 1.0]),
     ]
     if p["tau"] > 0:
-        blocks.append(ct.tf(*ct.pade(p["tau"], pade_order)))
-    loop = ct.ss(blocks[0])
-    for b in blocks[1:]:
-        loop = loop * ct.ss(b)  # series connection in state space: no high-order polynomials
-    return np.asarray(ct.feedback(loop, 1).poles())
+        blocks.append(pade(p["tau"], pade_order))
+    return np.asarray(feedback_poles(blocks))
 
 
 def analyse(parameters, plant_record, omega_rad_s=None):

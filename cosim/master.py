@@ -36,7 +36,8 @@ from cosim import watchdog
 
 _PILOT = PilotSettings()
 
-__all__ = ["History", "simulate", "resolve_engine", "grid", "grid_notice", "cost", "vaf", "RUNAWAY_RAD"]
+__all__ = ["History", "Course", "simulate", "resolve_engine", "grid", "grid_notice", "cost", "cost_weights", "cost_on",
+           "vaf", "RUNAWAY_RAD"]
 
 
 @dataclass(frozen=True)
@@ -106,11 +107,38 @@ def cost(time_s, target_rad, response_rad):
 
     Trapezoidal rule over the communication points; ``t_m`` is the span of ``time_s``.
     """
+    return cost_on(cost_weights(time_s), target_rad, response_rad)
+
+
+def cost_weights(time_s):
+    """The steps ``dt*`` of the normalised time ``t* = (t - t_0) / t_m`` between the points of
+    ``time_s``: what :func:`cost` computes of the time alone, for :func:`cost_on`."""
     t = np.asarray(time_s, dtype=float)
-    err_deg = np.degrees(np.asarray(target_rad) - np.asarray(response_rad))
     t_star = (t - t[0]) / (t[-1] - t[0])
+    return np.diff(t_star)
+
+
+def cost_on(weights, target_rad, response_rad):
+    """:func:`cost` with the time's part already made (``weights`` of :func:`cost_weights`): the
+    same operations, so the same value to the last bit; a fit computes the weights once."""
+    err_deg = np.degrees(np.asarray(target_rad) - np.asarray(response_rad))
     sq = err_deg * err_deg
-    return float(np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t_star)))
+    return float(np.sum(0.5 * (sq[1:] + sq[:-1]) * weights))
+
+
+@dataclass(frozen=True)
+class Course:
+    """What every simulation of one reference at one step flies: the communication points
+    (:func:`grid`, s) and the reference there (rad). Made once by a caller that runs many
+    (:class:`cosim.fit.objective.Objective`) and given to :func:`simulate`."""
+
+    time_s: np.ndarray
+    reference_rad: np.ndarray
+
+    @classmethod
+    def of(cls, reference, step_s):
+        t = grid(reference, step_s)
+        return cls(t, reference.sample(t))
 
 
 def vaf(target_rad, response_rad):
@@ -123,7 +151,7 @@ def vaf(target_rad, response_rad):
 
 
 def simulate(plant, reference, Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.TN_s, step_s=_PILOT.step_s,
-             engine="auto"):
+             engine="auto", course=None):
     """Fly the closed loop once from rest; returns a :class:`History`.
 
     Parameters
@@ -141,14 +169,18 @@ def simulate(plant, reference, Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.T
     engine : {"fmpy", "compiled", "auto"}
         The plain fmpy loop, the compiled loop of :mod:`cosim.compiled` (same history), or
         the compiled one where the FMU allows it (see :func:`resolve_engine`).
+    course : Course, optional
+        ``Course.of(reference, step_s)`` made once by the caller (the same arrays, not copied:
+        the history shares them); made here without it.
 
     Raises
     ------
     cosim.protocol.FMUError
         When the FMU fails, or returns NaN or infinity, or the loop runs away.
     """
-    t = grid(reference, step_s)
-    r = reference.sample(t)
+    if course is None:
+        course = Course.of(reference, step_s)
+    t, r = course.time_s, course.reference_rad
     engine, _ = resolve_engine(plant, engine)
     check = getattr(plant, "check_drives", None)
     if check is not None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
@@ -120,7 +119,10 @@ def fit_command(ctx, **opts):
     opts["_started"] = started
     with quiet(opts["out_dir"]):
         status = _claimed(opts, run_fit)
-    sys.exit(status)
+    from cosim.cli import session
+
+    # every file is written and closed, the lock released: no interpreter teardown after this
+    session.exit_now(status)
 
 
 def _claimed(opts, run):

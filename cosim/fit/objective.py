@@ -9,6 +9,7 @@ where it ran, so serial, parallel and distributed fits agree bit for bit.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -286,21 +287,26 @@ class Objective:
         self.options = options
         self.cache = {}
         self.simulations = 0
+        # what every simulation shares, made once (the same arrays and values as made each time):
+        # the grid, the reference and the target on it, and the cost's time steps
+        self._course = master.Course.of(reference, options.pilot.step_s)
+        t = self._course.time_s
+        self._target = self._course.reference_rad if target is None else target.sample(t)
+        self._weights = master.cost_weights(t)
 
     def history(self, x):
         """The closed loop flown with pilot ``x`` (not counted, not memoised)."""
         o = self.options
         p = o.parameters(x)
         return master.simulate(self.plant, self.reference, p["Kp"], p["TL"], p["TI"], tau_s=p["tau"], TN_s=p["TN"],
-                               step_s=o.pilot.step_s, engine=o.engine)
+                               step_s=o.pilot.step_s, engine=o.engine, course=self._course)
 
     def __call__(self, x):
         key = tuple(float(v) for v in x)
         if key not in self.cache:
             self.simulations += 1
             h = self.history(key)
-            target = h.reference_rad if self.target is None else self.target.sample(h.time_s)
-            self.cache[key] = master.cost(h.time_s, target, h.response_rad)
+            self.cache[key] = master.cost_on(self._weights, self._target, h.response_rad)
         return self.cache[key]
 
 
@@ -338,14 +344,30 @@ def preload_box():
     import threadpoolctl  # noqa: F401
 
 
+_BLAS = {}
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread (threadpoolctl).
+
+    BLAS picks different kernels for different thread counts, and the last bits of SLSQP's
+    steps with them: one thread everywhere makes a box's outcome independent of where it runs.
+    The libraries are looked up once per process (``threadpool_limits`` looks them up on
+    every call, 2 ms a box), after SciPy's optimiser has loaded its own.
+    """
+    controller = _BLAS.get(os.getpid())
+    if controller is None:
+        import scipy.optimize  # noqa: F401 - its BLAS is loaded before the libraries are listed
+        from threadpoolctl import ThreadpoolController
+
+        controller = _BLAS[os.getpid()] = ThreadpoolController()
+    return controller.limit(limits=1, user_api="blas")
+
+
 def run_box(plant, reference, measured, options, index, box):
     """SLSQP in one box, started at its centre; returns a :class:`BoxOutcome` (never raises
     for a failing simulation: the box is marked failed with the reason)."""
-    from threadpoolctl import threadpool_limits
-
-    # BLAS picks different kernels for different thread counts, and the last bits of SLSQP's
-    # steps with them: one thread everywhere makes a box's outcome independent of where it runs
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _run_box(plant, reference, measured, options, index, box)
 
 
