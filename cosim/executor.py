@@ -14,7 +14,8 @@ as it finishes (in the order they finish; ``Outcome.index`` says which job it is
   or the caller stops iterating (an interrupt), every worker still running is killed. With
   ``sim_timeout_s``, a worker whose simulation runs longer than that (an FMU whose doStep
   never returns) is killed and its job ends as :data:`HUNG` (:mod:`cosim.watchdog`);
-- **dask**: on a dask.distributed cluster; a lost worker fails the jobs it held.
+- **dask**: on a dask.distributed cluster (:mod:`cosim.cluster`); a lost worker fails the
+  jobs it held.
 
 ``resource`` (for the fit: a :class:`cosim.plant.PlantSpec`) is opened once per worker, with its
 ``open()``, and passed as ``head``; each worker holds its own instance (an FMU instance is not
@@ -37,38 +38,14 @@ import threading
 import time
 import traceback
 from collections import deque
-from dataclasses import dataclass
 from multiprocessing import connection
 
+from cosim.cluster import CONNECT_TIMEOUT_S, connect
 from cosim.errors import CosimError
+from cosim.jobs import CRASHED, HUNG, OK, STOPPED, Outcome
 
-__all__ = ["Outcome", "run_jobs", "mode", "run_isolated", "mp_context", "default_workers", "connect", "OK", "CRASHED",
+__all__ = ["Outcome", "run_jobs", "mode", "run_isolated", "Resident", "mp_context", "default_workers", "connect", "OK", "CRASHED",
            "STOPPED", "HUNG", "CONNECT_TIMEOUT_S"]
-
-#: The job ran; ``Outcome.value`` is what it returned.
-OK = "ok"
-#: The job's process died (a segfault, an abort) even when run alone in a fresh process.
-CRASHED = "crashed"
-#: The job was running when the deadline passed, and was killed.
-STOPPED = "stopped"
-#: A simulation of the job ran past the per-simulation limit (a hanging FMU), and was killed.
-HUNG = "hung"
-#: How long (s) to wait for a dask.distributed scheduler to answer.
-CONNECT_TIMEOUT_S = 5.0
-
-
-@dataclass
-class Outcome:
-    """One job's end: ``index`` (its place in the job list), ``status`` (:data:`OK`,
-    :data:`CRASHED` or :data:`STOPPED`), ``value`` (the job's return value when OK) and
-    ``reason`` (how a crashed job's process ended: ``"signal 11"``, ``"exit status 1"``, or the
-    dask error; for :data:`HUNG`, where the simulation was stuck)."""
-
-    index: int
-    status: str
-    value: object = None
-    reason: str = ""
-
 
 def mp_context():
     """A multiprocessing context: fork where it is safe, spawn elsewhere.
@@ -105,7 +82,7 @@ def run_isolated(what, fn, *args, sim_timeout_s=None):
 
 
 def run_jobs(fn, jobs, *, common=(), resource=None, workers=1, scheduler=None, deadline=None, isolate=False,
-             fresh=False, sim_timeout_s=None):
+             fresh=False, sim_timeout_s=None, resident=None):
     """Run ``fn(*head, *common, *job)`` for every job; yield an :class:`Outcome` as each ends.
 
     Parameters
@@ -135,6 +112,8 @@ def run_jobs(fn, jobs, *, common=(), resource=None, workers=1, scheduler=None, d
         Wall-clock limit (s) of one simulation (:func:`cosim.master.simulate`) in a local
         worker: past it the worker is killed and the job yielded as :data:`HUNG`, the jobs
         queued behind it going to other workers. Serial and dask jobs are not watched.
+    resident : Resident, optional
+        A worker holding ``resource`` open: the first local worker; it outlives the jobs.
 
     Yields
     ------
@@ -148,10 +127,12 @@ def run_jobs(fn, jobs, *, common=(), resource=None, workers=1, scheduler=None, d
     if not jobs:
         return _serial(fn, jobs, common, resource, deadline)  # a generator too: close() works on every answer
     if where == "dask":
-        return _dask(fn, jobs, common, resource, deadline, scheduler)
-    if where == "processes":
+        from cosim.cluster import run_on_cluster
+
+        return run_on_cluster(fn, jobs, common, resource, deadline, scheduler)
+    if where == "processes" or (resident is not None and resident.alive and where == "serial"):
         return _processes(fn, jobs, common, resource, deadline, max(1, min(int(workers), len(jobs))), fresh,
-                          sim_timeout_s)
+                          sim_timeout_s, resident)
     return _serial(fn, jobs, common, resource, deadline)
 
 
@@ -198,7 +179,8 @@ class RemoteTraceback(Exception):
 
 
 def _worker_main(conn, fn, common, resource, board=None):
-    """A worker: take ``(index, job)`` messages until ``None``, answer ``(index, ok, payload)``."""
+    """A worker: take ``(index, job)`` messages until ``None``, answer ``(index, ok, payload)``;
+    a message ``(index, job, fn, common)`` runs that function from then on (a :class:`Resident`)."""
     # an interrupt at the terminal reaches every process of the group: the parent decides;
     # a SIGTERM ends a worker at once (the parent's own handler, inherited by fork, is not ours)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -216,7 +198,9 @@ def _worker_main(conn, fn, common, resource, board=None):
                 return  # the parent is gone
             if message is None:
                 return
-            index, job = message
+            index, job, *call = message
+            if call:
+                fn, common = call
             try:
                 if resource is not None and opened is None:
                     opened = resource.open()
@@ -252,8 +236,10 @@ class _Worker:
     """One worker process and the pipe to it; ``queue`` holds the jobs given to it and not yet
     answered, in order: the first is the one it runs."""
 
-    def __init__(self, ctx, fn, common, resource, single, watched=False):
+    def __init__(self, ctx, fn, common, resource, single, watched=False, kept=False):
         self.conn, child = ctx.Pipe()
+        self.using = (fn, common)
+        self.kept = kept  # a Resident's: outlives the run_jobs that use it
         # the watchdog's board (cosim.watchdog): when the worker's simulation started, and where
         self.board = ctx.RawArray("d", 3) if watched else None
         self.proc = ctx.Process(target=_worker_main, args=(child, fn, common, resource, self.board))
@@ -264,10 +250,14 @@ class _Worker:
         self.queue = deque()
         self.answered = 0
 
-    def give(self, index, job):
+    def give(self, index, job, fn=None, common=()):
+        """Queue ``job``; with ``fn``, the worker runs ``fn(*head, *common, *job)`` from now on."""
         self.queue.append((index, job))
+        message = (index, job)
+        if fn is not None and (fn is not self.using[0] or common is not self.using[1]):
+            message, self.using = (index, job, fn, common), (fn, common)
         try:
-            self.conn.send((index, job))
+            self.conn.send(message)
         except OSError:
             pass  # the worker is gone: the end of file it left is read like any other death
 
@@ -296,7 +286,7 @@ def _how(exitcode):
     return f"signal {-exitcode}" if exitcode < 0 else f"exit status {exitcode}"
 
 
-def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout_s=None):
+def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout_s=None, resident=None):
     watch = None
     if sim_timeout_s is not None:
         from cosim.watchdog import Watch
@@ -306,11 +296,14 @@ def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout
     pending = deque(enumerate(jobs))
     retry = deque()  # jobs whose worker died after running others: alone, in a fresh process
     live, ended = [], []
+    if resident is not None and resident.alive:
+        live.append(resident.worker)  # the first worker, ready with its resource open
 
     def end(w):
-        w.stop()
         live.remove(w)
-        ended.append(w)
+        if not w.kept:  # a resident's stays for its next calls
+            w.stop()
+            ended.append(w)
 
     try:
         while pending or retry or any(w.queue for w in live):
@@ -318,7 +311,8 @@ def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout
                 for w in live:
                     if w.queue:
                         w.kill()
-                        yield Outcome(w.queue[0][0], STOPPED)
+                        if w.queue[0][0] >= 0:  # not a resident's own call (index -1)
+                            yield Outcome(w.queue[0][0], STOPPED)
                 return
             for w in list(live):
                 if not w.queue and (w.single or not pending):  # make room for a fresh one
@@ -326,12 +320,14 @@ def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout
             while len(live) < workers and (pending or retry):
                 w = _Worker(ctx, fn, common, resource, single=bool(retry) or fresh, watched=sim_timeout_s is not None)
                 live.append(w)
-                w.give(*(retry or pending).popleft())
+                w.give(*(retry or pending).popleft(), fn, common)
             for w in live:
                 # a second job queued only while there is work for every worker, so that the
-                # last jobs do not wait behind another while a worker is idle
-                while not w.single and pending and (not w.queue or len(w.queue) < _DEPTH and len(pending) >= workers):
-                    w.give(*pending.popleft())
+                # last jobs do not wait behind another while a worker is idle; a lone worker
+                # gets them all (it never waits for this process, busy elsewhere, to wake up)
+                depth = _DEPTH if workers > 1 else len(jobs)
+                while not w.single and pending and (not w.queue or len(w.queue) < depth and len(pending) >= workers):
+                    w.give(*pending.popleft(), fn, common)
             busy = {w.conn: w for w in live if w.queue}
             wait_s = _remaining(deadline)
             if watch is not None:
@@ -347,7 +343,8 @@ def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout
                         w.reap()
                         stuck = w.queue.popleft()
                         pending.extendleft(reversed(w.queue))  # given to it, not started: as before
-                        yield Outcome(stuck[0], HUNG, reason=reason)
+                        if stuck[0] >= 0:
+                            yield Outcome(stuck[0], HUNG, reason=reason)
                 ready = [c for c in ready if busy[c] in live]
             for conn in ready:
                 w = busy[conn]
@@ -358,6 +355,8 @@ def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout
                     code = w.reap()
                     crashed = w.queue.popleft()
                     pending.extendleft(reversed(w.queue))  # given to it, not started: as before
+                    if crashed[0] < 0:
+                        continue  # a resident died in a call of its own: its jobs go to others
                     if w.answered and not w.single:
                         retry.append(crashed)
                     else:
@@ -370,74 +369,84 @@ def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout
                 if not ok:
                     exc, text = payload
                     raise exc from RemoteTraceback(text)
-                yield Outcome(index, OK, payload)
+                if index >= 0:  # else a resident's own call submitted before the jobs, answered
+                    yield Outcome(index, OK, payload)
     finally:
         # what still runs (a deadline, an exception, an interrupt) is killed; idle workers end
         for w in live:
             if w.queue:
                 w.kill()
-            else:
+            elif not w.kept:
                 w.stop()
         for w in live + ended:
-            w.reap()
+            if w.queue or not w.kept:
+                w.reap()
 
 
-# -- dask.distributed --------------------------------------------------------------------------
-_DASK_OPENED = {}
+class Resident:
+    """One worker process that keeps its ``resource`` open across calls and job lists.
 
+    The command line runs every FMU call in a worker process (a crash takes only that process
+    down). Instead of one process for the FMU's probe, one per worker for the boxes and one for
+    the winner's re-run, each opening (extracting, validating, loading) the FMU again, a
+    resident opens it once: for :meth:`call` and as the first worker of :func:`run_jobs`. A
+    call that crashes it or hangs past ``sim_timeout_s`` is a one-line CosimError (as in
+    :func:`run_isolated`); then, or after a deadline killed it, :attr:`alive` is False.
+    Example: ``with Resident(None) as r: r.call("squaring", pow, 3, 2)`` gives 9.
+    """
 
-def _dask_call(fn, resource, common, job):
-    """On a dask worker: the resource opened once per worker process and kept."""
-    head = ()
-    if resource is not None:
-        opened = _DASK_OPENED.get(resource)
-        if opened is None:
-            from multiprocessing.util import Finalize
+    def __init__(self, resource):
+        self.worker = _Worker(mp_context(), None, (), resource, single=False, watched=True, kept=True)
 
-            opened = _DASK_OPENED[resource] = resource.open()
-            # a dask worker ends without running __del__: close (and clean up) at its exit
-            Finalize(opened, opened.close, exitpriority=10)
-        head = (opened,)
-    return fn(*head, *common, *job)
+    alive = property(lambda self: not self.worker.conn.closed and self.worker.proc.is_alive(),
+                     doc="Whether the process runs and can take calls.")
 
+    def submit(self, fn, *args):
+        """Ask for ``fn(*head, *args)`` (``head``: the opened resource); :meth:`result` answers."""
+        self.worker.give(-1, args, fn, ())
 
-def connect(address, timeout_s=CONNECT_TIMEOUT_S):
-    """A dask.distributed client of the scheduler at ``address``; CosimError (one line) when it
-    does not answer within ``timeout_s`` (s) or the address is not one."""
-    from distributed import Client
+    def result(self, what, sim_timeout_s=None):
+        """The answer to the oldest call not yet answered (an exception it raised is raised
+        here); a crash or a hang is a CosimError ``"{what}: ..."``."""
+        from cosim.watchdog import Watch
 
-    try:
-        return Client(address, timeout=timeout_s)
-    except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, ValueError, MemoryError...: all mean no cluster
-        text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if isinstance(exc, (OSError, TimeoutError)) or "Timed out" in text:
-            text = f"no answer within {timeout_s:g} s"
-        raise CosimError(f"cannot use the dask scheduler at {address}: {text}") from None
-
-
-def _dask(fn, jobs, common, resource, deadline, scheduler):
-    from distributed import Client, as_completed
-    from distributed.client import TimeoutError as DaskTimeout
-    from distributed.scheduler import KilledWorker
-
-    client = scheduler if isinstance(scheduler, Client) else connect(scheduler)
-    futures = {client.submit(_dask_call, fn, resource, common, job, pure=False): i for i, job in enumerate(jobs)}
-    finished = set()
-    try:
-        for future in as_completed(futures, timeout=_remaining(deadline)):
-            index = futures[future]
-            finished.add(index)
-            try:
-                value = future.result()
-            except KilledWorker as exc:
-                yield Outcome(index, CRASHED, reason=f"dask worker lost: {exc}")
+        w, watch = self.worker, None if sim_timeout_s is None else Watch(sim_timeout_s)
+        while True:
+            if not (watch is None or connection.wait([w.conn], timeout=watch.wake_in())):
+                reason = watch.stuck(w.board, w.conn.poll)
+                if reason:
+                    w.kill()
+                    w.reap()
+                    raise CosimError(f"{what}: {reason}")
                 continue
-            yield Outcome(index, OK, value)
-    except (DaskTimeout, TimeoutError):
-        # which of the unfinished ones had started is the scheduler's to know: all are stopped
-        for index in sorted(set(futures.values()) - finished):
-            yield Outcome(index, STOPPED)
-    finally:
-        client.cancel(list(futures))
-        if client is not scheduler:
-            client.close()
+            try:
+                _, ok, payload = w.conn.recv()
+            except (EOFError, OSError):
+                code = w.reap()
+                raise CosimError(f"{what}: the worker process crashed ({_how(code)}; the FMU may have crashed it)") \
+                    from None
+            w.queue.popleft()
+            w.answered += 1
+            if not ok:
+                exc, text = payload
+                raise exc from RemoteTraceback(text)
+            return payload
+
+    def call(self, what, fn, *args, sim_timeout_s=None):
+        """``fn(*head, *args)`` in the resident process: :meth:`submit` and :meth:`result`."""
+        if not self.alive:
+            raise CosimError(f"{what}: the worker process is gone")
+        self.submit(fn, *args)
+        return self.result(what, sim_timeout_s)
+
+    def close(self):
+        """End the process (it closes its resource); a call still running is killed."""
+        if not self.worker.conn.closed:
+            self.worker.kill() if self.worker.queue else self.worker.stop()
+            self.worker.reap()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

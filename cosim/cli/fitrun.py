@@ -10,22 +10,19 @@ from pathlib import Path
 
 import click
 
+from cosim.cli.fitloop import (LOOP_NEEDS_MEASURED, LOOP_OMEGA_TEXT, draw_beside, loop_for, loop_line,  # noqa: F401
+                               measure_spec, plant_response)
 from cosim.cli.plantopts import as_is, named, quiet, time_notices, values  # noqa: F401 - also offered here
 from cosim.cli.progress import Progress
 from cosim.cli.provenance import RUNTIME, options_from, provenance, sha256  # noqa: F401 - also offered here
 from cosim.errors import CosimError
 
-__all__ = ["pairs", "load_reference", "probe", "check_axis", "open_spec", "plant_response", "measure_spec", "run_fit",
+__all__ = ["pairs", "load_reference", "probe", "probe_on", "warm_on", "plant_spec_of", "check_axis", "open_spec", "plant_response", "measure_spec", "run_fit",
            "options_from", "sha256", "RUNTIME", "Progress", "TRIM_SPEED_TOLERANCE_KT", "LOOP_NEEDS_MEASURED",
            "trim_warning", "loop_for", "loop_line", "control_name", "provenance", "LOOP_OMEGA_TEXT"]
 
 #: A plant trimmed further than this from the manoeuvre's speed is said (kt).
 TRIM_SPEED_TOLERANCE_KT = 10.0
-LOOP_NEEDS_MEASURED = ("the FMU carries no plant data (no num/den/T_act/sign parameters) and none was given "
-                       "(--plant-data), and measuring its response through the FMU failed")
-#: The grid of a plant response measured for the loop analysis alone (rad/s, LOW:HIGH:N): pilot
-#: crossovers lie at 1-6 rad/s; below 0.2 rad/s each dwell would cost minutes of simulated time.
-LOOP_OMEGA_TEXT = "0.2:30:50"
 #: Options whose values are paths: recorded absolute, so that --from finds them from anywhere.
 _PATHS = ("fmu", "reference_csv", "measured_csv", "plant_data", "aircraft")
 #: Options that say where and how fast, not what: --from takes them from its own command line.
@@ -61,19 +58,37 @@ def probe(spec, engine):
     validation's) and its output unit ("" for an angle). A bad FMU or variable name fails here,
     before any work starts; and the kind of compiled loop it takes (None: the fmpy loop, see
     :func:`cosim.compiled.loop_kind`)."""
-    from cosim import master
-
     plant = spec.open()
     try:
-        resolved, notice = master.resolve_engine(plant, engine)
-        kind = None
-        if resolved == "compiled":
-            from cosim.compiled import loop_kind
-
-            kind = loop_kind(plant)
-        return plant.spec, [n for n in (notice, *plant.warnings) if n], plant.output_unit, kind
+        return probe_on(plant, engine)
     finally:
         plant.close()
+
+
+def probe_on(plant, engine):
+    """:func:`probe` of an opened plant (a :class:`cosim.executor.Resident`'s, kept open)."""
+    from cosim import master
+
+    resolved, notice = master.resolve_engine(plant, engine)
+    kind = None
+    if resolved == "compiled":
+        from cosim.compiled import loop_kind
+
+        kind = loop_kind(plant)
+    return plant.spec, [n for n in (notice, *plant.warnings) if n], plant.output_unit, kind
+
+
+def warm_on(plant, engine):
+    """Ready a resident worker for the boxes while the command prepares them: the compiled
+    loop of its plant loaded (numba's cache) and SciPy's optimiser imported."""
+    from cosim import master
+    from cosim.fit.objective import preload_box
+
+    if master.resolve_engine(plant, engine)[0] == "compiled":
+        from cosim.compiled import loop_kind, preload
+
+        preload(*loop_kind(plant))
+    preload_box()
 
 
 def check_axis(mte, spec):
@@ -96,102 +111,60 @@ def open_spec(fmu, input_name, output_name, sign, holds, params, engine, drives=
                            output_unit_ok, out_dir, increments=increments)[0]
 
 
-def open_plant_spec(fmu, input_name, output_name, sign, holds, params, engine, drives=(), lenient=False,
-                    output_unit_ok=False, out_dir=None, increments=None):
-    """The resolved :class:`cosim.plant.PlantSpec` and its output unit ("" for an angle); the
-    FMU's messages go to ``out_dir``/fmu.log when given."""
-    # Everything a worker needs is imported here, before the first worker is forked: the
-    # workers (the probe, the boxes, the winner's re-run) then start with it loaded instead
-    # of importing it each (numba alone is about 0.3 s a process).
-    from cosim import master  # noqa: F401
+def plant_spec_of(fmu, input_name, output_name, sign, holds, params, drives=(), lenient=False, output_unit_ok=False,
+                  out_dir=None, increments=None):
+    """The :class:`cosim.plant.PlantSpec` of the plant options, not opened (CosimError for a
+    bad option); the FMU's messages go to ``out_dir``/fmu.log when given."""
     from cosim.plant import PlantSpec
-    from cosim.executor import run_isolated
-
-    if engine != "fmpy":
-        import cosim.compiled  # noqa: F401
-
     from cosim.drives import parse_drive
 
     if not fmu:
         raise CosimError("give the plant: --fmu FILE")
     log = str(Path(out_dir) / "fmu.log") if out_dir else None
-    spec = PlantSpec(fmu, input_name, output_name, float(sign),
+    return PlantSpec(fmu, input_name, output_name, float(sign),
                      tuple(sorted(values(holds, "--hold").items())), tuple(sorted(values(params, "--param").items())),
                      drives=tuple(parse_drive(d) for d in drives), lenient=lenient, output_unit_ok=output_unit_ok,
                      log_file=log, increments=increments)
+
+
+def open_plant_spec(fmu, input_name, output_name, sign, holds, params, engine, drives=(), lenient=False,
+                    output_unit_ok=False, out_dir=None, increments=None, resident=None, preload_here=True):
+    """The resolved :class:`cosim.plant.PlantSpec` and its output unit ("" for an angle); the
+    FMU's messages go to ``out_dir``/fmu.log when given. With ``resident`` (a
+    :class:`cosim.executor.Resident` of the same spec, given :func:`probe_on` and then
+    :func:`warm_on` to do) the probe's answer is taken from there; this process then readies the
+    compiled loop only when ``preload_here``, for workers forked from it."""
+    from cosim import master  # noqa: F401
+    from cosim.executor import run_isolated
+
+    spec = plant_spec_of(fmu, input_name, output_name, sign, holds, params, drives, lenient, output_unit_ok, out_dir,
+                         increments)
     # every FMU call of the command line runs in a worker process: an FMU that crashes takes
     # only that process down, and the command says so in one line
-    spec, notices, unit, kind = run_isolated(f"{fmu}: loading", probe, spec, engine)
-    if kind is not None:
-        from cosim.compiled import preload
+    if resident is not None:
+        # submitted when it started (run_fit), with warm_on after it (answered before the boxes)
+        spec, notices, unit, kind = resident.result(f"{fmu}: loading")
+        if kind is not None and preload_here:
+            from cosim.compiled import preload
 
-        preload(*kind)  # loaded here once, inherited by every worker forked from now on
+            preload(*kind)  # for the other workers, forked from this process
+    else:
+        # Everything a worker needs is imported here, before the first worker is forked: the
+        # workers (the probe, the boxes, the winner's re-run) then start with it loaded instead
+        # of importing it each (numba alone is about 0.3 s a process).
+        if engine != "fmpy":
+            import cosim.compiled  # noqa: F401
+        spec, notices, unit, kind = run_isolated(f"{fmu}: loading", probe, spec, engine)
+        if kind is not None:
+            from cosim.compiled import preload
+
+            preload(*kind)  # loaded here once, inherited by every worker forked from now on
     if unit:
         notices.append(f"the output {spec.output} is in {unit}, not an angle: the reference is read as is, in {unit}, "
                        f"and the files say {unit}")
     for notice in notices:
         click.echo(f"notice: {notice}", err=True)
     return spec, unit
-
-
-def measure_spec(spec, omega, pilot, engine):
-    """The plant's frequency response measured through the FMU (:func:`cosim.bode.measure`), in a fresh plant."""
-    from cosim.bode import measure
-
-    plant = spec.open()
-    try:
-        return measure(plant, omega, step_s=pilot.step_s, engine=engine, pilot=pilot)
-    finally:
-        plant.close()
-
-
-def loop_for(parameters, record, spec, engine, pilot, response=None):
-    """The loop analysis of pilot ``parameters`` (:func:`cosim.loop.analyse_loop`): on the plant
-    data ``record`` when there is one, else on the response measured through the FMU
-    (``response`` when the margins measured it already, else measured here on
-    :data:`LOOP_OMEGA_TEXT`). Returns ``(analysis or None, summary)``; a measurement that fails
-    leaves a summary that says why (one notice), never fails the command."""
-    from cosim.loop import analyse_loop
-
-    if record is not None:
-        return analyse_loop(parameters, record=record)
-    if response is None or response.record is not None:
-        from cosim.bode import parse_omega
-        from cosim.executor import run_isolated
-        from cosim.margins import PlantResponse
-
-        try:
-            m = run_isolated(f"{spec.path}: frequency response for the loop analysis", measure_spec, spec,
-                             parse_omega(LOOP_OMEGA_TEXT), pilot, engine)
-        except CosimError as exc:
-            click.echo(f"notice: no loop analysis: {LOOP_NEEDS_MEASURED}: {exc}", err=True)
-            return None, {"plant_data": None, "plant_response": None, "needs": f"{LOOP_NEEDS_MEASURED}: {exc}"}
-        response = PlantResponse.from_measurement(m.omega_rad_s, m.response)
-    return analyse_loop(parameters, response=response)
-
-
-def plant_response(spec, plant_data, engine, pilot, measure):
-    """The plant as the pilot sees it, for the margins: from ``plant_data`` (a JSON file, the
-    orientation ``spec.sign`` applied on top) or, when ``measure``, measured through the FMU
-    (:mod:`cosim.bode`); None otherwise (the published method needs none)."""
-    import json
-
-    from cosim.margins import PlantResponse
-
-    if plant_data:
-        try:
-            record = json.loads(Path(plant_data).read_text())
-            record = {**record, "sign": float(record["sign"]) * float(spec.sign)}
-            return PlantResponse.from_record(record)
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise CosimError(f"--plant-data {plant_data}: not a plant data file ({exc})") from None
-    if not measure:
-        return None
-    from cosim.bode import parse_omega
-    from cosim.executor import run_isolated
-
-    m = run_isolated(f"{spec.path}: frequency response", measure_spec, spec, parse_omega("0.05:60:80"), pilot, engine)
-    return PlantResponse.from_measurement(m.omega_rad_s, m.response)
 
 
 def _pilot_options(opts):
@@ -239,14 +212,44 @@ def trim_warning(mte, level, record, trim=None):
 
 
 def run_fit(opts):
-    """Run `cosim fit` with its parsed options; returns the exit status (3: incomplete)."""
-    from cosim import reference as ref
-    from cosim.fit import box_count, check_resources, fit, parse_bounds
-    from cosim.plantinfo import plant_record
+    """Run `cosim fit` with its parsed options; returns the exit status (3: incomplete).
+
+    The FMU's worker process (a :class:`cosim.executor.Resident`) starts first, as soon as the
+    plant options are read: it probes the FMU, readies itself for the boxes and runs them (and
+    the winner's re-run) with the FMU opened once, while this process reads the command and
+    imports what writes the results; with ``--workers N`` or a large fit
+    (:func:`cosim.fit.auto_workers`) it is the first of the box workers.
+    """
+    from cosim.executor import Resident
 
     for k in _PATHS:
         if opts.get(k):
             opts[k] = str(Path(opts[k]).resolve())
+    resident = None
+    try:
+        spec = plant_spec_of(opts["fmu"], opts["input_name"], opts["output_name"], opts["sign"], opts["holds"],
+                             opts["params"], opts.get("drives") or (), opts.get("lenient", False),
+                             opts.get("output_unit_ok", False), opts["out_dir"], opts.get("increments"))
+    except CosimError:
+        spec = None  # said where the options are checked, in the order they always were
+    try:
+        if spec is not None:
+            # forked before the library's imports: both processes import what they need at once,
+            # on two cores; the probe's answer (or error) is taken where the FMU was probed before
+            resident = Resident(spec)
+            resident.submit(probe_on, opts["engine"])
+            resident.submit(warm_on, opts["engine"])
+        return _run_fit(opts, resident)
+    finally:
+        if resident is not None:
+            resident.close()
+
+
+def _run_fit(opts, resident):
+    from cosim import reference as ref
+    from cosim.fit import auto_workers, box_count, check_resources, fit, parse_bounds
+    from cosim.plantinfo import plant_record
+
     bounds_ = parse_bounds(opts["bounds"])
     options = _pilot_options(opts)
     # too many boxes, or too little memory for the workers: refused before any work
@@ -257,9 +260,16 @@ def run_fit(opts):
                              aircraft=opts.get("aircraft"))
     measured = ref.load_csv(opts["measured_csv"], units=units, columns=columns) if opts["measured_csv"] else None
     fmu = opts["fmu"]
+    workers = opts["workers"]
+    if workers is None and not opts["scheduler"]:
+        from cosim import master
+
+        workers = auto_workers(box_count(options.splits, options.free), master.grid(command, options.pilot.step_s).size)
+    # one worker: the resident alone readies its loop; more: this process readies it, and forks them
     spec, unit = open_plant_spec(fmu, opts["input_name"], opts["output_name"], opts["sign"], opts["holds"],
                                  opts["params"], opts["engine"], opts.get("drives") or (), opts.get("lenient", False),
-                                 opts.get("output_unit_ok", False), opts["out_dir"], increments=opts.get("increments"))
+                                 opts.get("output_unit_ok", False), opts["out_dir"], increments=opts.get("increments"),
+                                 resident=resident, preload_here=workers != 1)
     if unit:
         command, measured = as_is(command, units), as_is(measured, units)
     coverage = None
@@ -317,16 +327,14 @@ def run_fit(opts):
 
             import cosim.results  # noqa: F401
             import pandas  # noqa: F401 - history.csv
-            if record is not None:
-                import control  # noqa: F401 - the loop analysis' closed-loop poles (cosim.crossover)
 
             # the checkpoint's boxes come first (cosim.fit.fit): reused, not in the time estimate
             bar.update(failed=outcome.message.startswith("failed"), reused=bar.done < kept)
 
         result = fit(spec, command, measured=measured, bounds=bounds_, options=options,
-                     progress=progress, workers=opts["workers"], scheduler=opts["scheduler"],
+                     progress=progress, workers=workers, scheduler=opts["scheduler"],
                      checkpoint=checkpoint, timeout_s=timeout_s, isolate=True, plant_response=response,
-                     sim_timeout_s=opts.get("sim_timeout_s"), limit_s=opts.get("timeout_s"))
+                     sim_timeout_s=opts.get("sim_timeout_s"), limit_s=opts.get("timeout_s"), resident=resident)
     trim = trim_warning(opts["mte"], opts["level"], record, opts.get("trim"))
     if trim:
         result.warnings.append(trim)
@@ -350,9 +358,13 @@ def run_fit(opts):
                                              "share": 1.0, "note": "the measured response covers the whole command"}
 
         def write(where):
-            write_fit(result, where, fmu, command.name, extra=extra, measured=measured, control=control_name(spec))
-            if analysis is not None:
-                crossover.plot_bode(analysis, Path(where) / "bode.png", title="pilot x plant:")
+            # the Bode figure is drawn by a child on the other core while this one writes the rest
+            bode = (draw_beside(crossover.plot_bode, analysis, Path(where) / "bode.png", "pilot x plant:")
+                    if analysis is not None else (lambda: None))
+            try:
+                write_fit(result, where, fmu, command.name, extra=extra, measured=measured, control=control_name(spec))
+            finally:
+                bode()
 
         # a write that fails now keeps the result elsewhere and says where
         write_or_rescue("fit", write, out_dir, "fit.json", base=session.system_tmp())
@@ -383,21 +395,3 @@ def control_name(spec):
 
     axis = axis_of_output(spec.output)
     return f"{spec.input} ({AXES[axis].control})" if axis in AXES else str(spec.input)
-
-
-def loop_line(loop):
-    """One line of the loop analysis for the terminal."""
-    if loop.get("needs"):
-        return f"loop analysis: {loop['needs']}"
-    if loop["closed_loop_poles"] is None:
-        lo, hi = loop["measured_band_rad_s"]
-        return (f"loop (plant measured through the FMU, {lo:.3g}-{hi:.3g} rad/s): crossover "
-                f"{loop['crossover_rad_s']:.3g} rad/s, phase margin {loop['phase_margin_deg']:.3g} deg, gain margin "
-                f"{loop['gain_margin_dB']:.3g} dB; closed-loop poles not known (no plant model)")
-    poles = loop["closed_loop_poles"]
-    slowest = min(poles, key=lambda p: p["damping_ratio"]) if poles else None
-    worst = (f"; least damped closed-loop pole {slowest['natural_frequency_rad_s']:.3g} rad/s, damping "
-             f"{slowest['damping_ratio']:.3g}") if slowest else ""
-    return (f"loop: crossover {loop['crossover_rad_s']:.3g} rad/s, phase margin {loop['phase_margin_deg']:.3g} deg, "
-            f"gain margin {loop['gain_margin_dB']:.3g} dB, closed loop "
-            f"{'stable' if loop['closed_loop_stable'] else 'UNSTABLE'}{worst}")

@@ -50,7 +50,8 @@ from cosim.fit.uncertainty import curvature_uncertainty
 
 __all__ = ["fit", "FitOptions", "MarginConstraints", "FitResult", "BoxOutcome", "Bounds", "parse_bounds", "parse_free", "parse_splits",
            "DEFAULT_BOUNDS", "DEFAULT_FREE", "PARAMS", "box_count", "box_centre", "run_box", "fingerprint",
-           "curvature_uncertainty", "default_workers", "check_resources", "MAX_BOXES"]
+           "curvature_uncertainty", "default_workers", "auto_workers", "check_resources", "finish_on", "MAX_BOXES",
+           "PARALLEL_FROM_S"]
 
 CRASHED_BOX = "failed: the worker process crashed ({}; the FMU may have crashed it)"
 #: Boxes at most in one fit (hours of work on a laptop already).
@@ -77,8 +78,35 @@ def check_resources(n_boxes, workers):
                          f"{avail / 1e9:.1f} GB are available (fewer --workers)")
 
 
+#: Estimated box work (s of one core) below which :func:`fit` with ``workers=None`` runs the
+#: boxes in one process: a further worker costs about half a second to start (fork, numba's
+#: loop, SciPy, opening the FMU) on the same cores, more than it saves on less work than this.
+PARALLEL_FROM_S = 2.0
+#: One closed-loop step's share of a box's work (s): about 30 simulations a box (1949 for the
+#: 64 boxes of quick-hop level 3) of 70 ns a step in the compiled loop, overhead included.
+BOX_STEP_S = 30 * 0.1e-6
+
+
+def auto_workers(n_boxes, n_steps, cores=None):
+    """Local processes for ``n_boxes`` boxes of ``n_steps`` communication steps: one while the
+    estimated work ``n_boxes * n_steps * BOX_STEP_S`` is under :data:`PARALLEL_FROM_S`, and
+    one more for every further :data:`PARALLEL_FROM_S`, at most every core (``cores``, default
+    :func:`default_workers`). Where the boxes run never changes the result, only the time;
+    ``--workers N`` (``workers=N``) overrides the choice.
+
+    Example
+    -------
+    >>> auto_workers(64, 3272, cores=2), auto_workers(64, 20000, cores=2)
+    (1, 2)
+    """
+    cores = default_workers() if cores is None else int(cores)
+    work_s = n_boxes * n_steps * BOX_STEP_S
+    return max(1, min(cores, 1 + int(work_s // PARALLEL_FROM_S)))
+
+
 def fit(plant_spec, reference, measured=None, bounds=None, options=None, progress=None, workers=1, scheduler=None,
-        checkpoint=None, timeout_s=None, isolate=False, plant_response=None, sim_timeout_s=None, limit_s=None):
+        checkpoint=None, timeout_s=None, isolate=False, plant_response=None, sim_timeout_s=None, limit_s=None,
+        resident=None):
     """Fit the free pilot parameters with SLSQP in every box; the lowest cost wins.
 
     Parameters
@@ -96,7 +124,8 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
     progress : callable, optional
         Called with each :class:`BoxOutcome` as it finishes.
     workers : int or None
-        Local worker processes for the boxes; 1 runs them here, None uses every core.
+        Local worker processes for the boxes; 1 runs them here, None chooses by the work
+        (:func:`auto_workers`: one process for a small fit, every core for a large one).
     scheduler : str or distributed.Client, optional
         A dask.distributed scheduler address (or client): the boxes run on that cluster.
     checkpoint : path, optional
@@ -118,6 +147,9 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
     limit_s : float, optional
         The limit (s) the messages name when ``timeout_s`` is what is left of a longer one (the
         command line's ``--timeout``, which counts the preparation too); default ``timeout_s``.
+    resident : cosim.executor.Resident, optional
+        A worker process holding ``plant_spec`` open (the command line's, which probed the FMU
+        there): the boxes' first worker, and where the winner is re-run while it lives.
 
     Returns
     -------
@@ -126,7 +158,9 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
     """
     bounds = bounds or Bounds()
     options = options or FitOptions()
-    workers = default_workers() if workers is None else int(workers)
+    if workers is None:
+        workers = auto_workers(box_count(options.splits, options.free), master.grid(reference, options.pilot.step_s).size)
+    workers = int(workers)
     if workers < 1:
         raise CosimError(f"workers must be >= 1, got {workers}")
     if timeout_s is not None and not timeout_s > 0:
@@ -158,7 +192,9 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
     # local workers extract their FMUs under one folder that is removed here, even when a
     # worker crashed and could not clean up after itself
     scratch = None
-    if mode(len(todo), workers, scheduler, isolate) == "processes":
+    if scheduler is not None:
+        resident = None
+    if mode(len(todo), workers, scheduler, isolate) == "processes" and (resident is None or workers > 1):
         scratch = tempfile.mkdtemp(prefix="cosim-fit-")
         plant_spec_here = dataclasses.replace(plant_spec, scratch_dir=scratch)
         preload_box()  # imported once here, before the workers fork, not once in each
@@ -166,7 +202,7 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
         plant_spec_here = plant_spec
     runs = run_jobs(run_box, [(i, boxes[i]) for i in todo], common=(reference, measured, options),
                     resource=plant_spec_here, workers=workers, scheduler=scheduler, deadline=deadline,
-                    isolate=isolate, sim_timeout_s=sim_timeout_s)
+                    isolate=isolate, sim_timeout_s=sim_timeout_s, resident=resident)
     try:
         for run in runs:
             if run.status == OK:
@@ -215,12 +251,15 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
         reachable = best_reachable(limits, bounds, options.pilot)
         end, best_cost = [reachable["Kp"], reachable["TL"], reachable["TI"]], None
     active = bounds.active(end, free)
-    finish = (plant_spec, reference, measured, options, end, best_cost, bounds, active)
-    if isolate:
-        history, sigma, extra = run_isolated(f"{plant_spec.path}: the winner's re-run", _finish, *finish,
-                                             sim_timeout_s=sim_timeout_s)
+    finish = (reference, measured, options, end, best_cost, bounds, active)
+    what = f"{plant_spec.path}: the winner's re-run"
+    if resident is not None and resident.alive:
+        # on the plant the boxes ran on (a reset makes every run start alike): no fresh process
+        history, sigma, extra = resident.call(what, finish_on, *finish, sim_timeout_s=sim_timeout_s)
+    elif isolate:
+        history, sigma, extra = run_isolated(what, _finish, plant_spec, *finish, sim_timeout_s=sim_timeout_s)
     else:
-        history, sigma, extra = _finish(*finish)
+        history, sigma, extra = _finish(plant_spec, *finish)
     target = history.reference_rad if measured is None else measured.sample(history.time_s)
     if best_cost is None:
         best_cost = master.cost(history.time_s, target, history.response_rad)
@@ -274,16 +313,22 @@ def _check_covers(reference, measured, step_s):
                          f"shorter than the command's {t[0]:g}-{t[-1]:g} s")
 
 
-def _finish(plant_spec, reference, measured, options, end, cost, bounds, active):
-    """The winner's history and the curvature at it; returns ``(history, sigma, simulations)``."""
+def _finish(plant_spec, *finish):
+    """:func:`finish_on` on a plant opened for it (and closed)."""
     plant = plant_spec.open()
     try:
-        objective = Objective(plant, reference, measured, options)
-        history = objective.history(end)
-        if cost is None:  # the best reachable point of an infeasible fit: not run in any box
-            cost = objective(end)
-        sigma = curvature_uncertainty(objective, end, cost, history.time_s.size, bounds, active, options.free)
+        return finish_on(plant, *finish)
     finally:
         plant.close()
+
+
+def finish_on(plant, reference, measured, options, end, cost, bounds, active):
+    """The winner's history and the curvature at it, on an opened plant; returns ``(history,
+    sigma, simulations)``. The boxes report costs only, so the history is flown again here."""
+    objective = Objective(plant, reference, measured, options)
+    history = objective.history(end)
+    if cost is None:  # the best reachable point of an infeasible fit: not run in any box
+        cost = objective(end)
+    sigma = curvature_uncertainty(objective, end, cost, history.time_s.size, bounds, active, options.free)
     # the history's re-run and the curvature's simulations
     return history, sigma, 1 + objective.simulations
