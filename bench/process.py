@@ -132,7 +132,9 @@ def fit_process_vs_library(fmu, repeats=3):
         "same_result": same,
         "goal_s": FIT_GOAL_S,
         "goal_met": process_s <= FIT_GOAL_S,
-        "how": f"best of {repeats} each; the process writes fit.json, history.csv and comparison.png",
+        "how": f"best of {repeats} each; the process writes fit.json, history.csv, comparison.png and bode.png, "
+               "its workers chosen by cosim.fit.auto_workers (one resident worker for this fit), the library "
+               "fit on every core",
     }
 
 

@@ -11,13 +11,14 @@ import time
 from cosim.errors import CosimError
 from cosim.jobs import CRASHED, OK, STOPPED, Outcome
 
-__all__ = ["connect", "run_on_cluster", "CONNECT_TIMEOUT_S"]
+__all__ = ["connect", "run_on_cluster", "remaining", "CONNECT_TIMEOUT_S"]
 
 #: How long (s) to wait for a dask.distributed scheduler to answer.
 CONNECT_TIMEOUT_S = 5.0
 
 
-def _remaining(deadline):
+def remaining(deadline):
+    """Seconds left until ``deadline`` (a :func:`time.monotonic` time; None: no limit), at least 0."""
     return None if deadline is None else max(0.0, deadline - time.monotonic())
 
 
@@ -65,7 +66,7 @@ def run_on_cluster(fn, jobs, common, resource, deadline, scheduler):
     futures = {client.submit(_dask_call, fn, resource, common, job, pure=False): i for i, job in enumerate(jobs)}
     finished = set()
     try:
-        for future in as_completed(futures, timeout=_remaining(deadline)):
+        for future in as_completed(futures, timeout=remaining(deadline)):
             index = futures[future]
             finished.add(index)
             try:

@@ -40,12 +40,12 @@ import traceback
 from collections import deque
 from multiprocessing import connection
 
-from cosim.cluster import CONNECT_TIMEOUT_S, connect
+from cosim.cluster import CONNECT_TIMEOUT_S, connect, remaining
 from cosim.errors import CosimError
 from cosim.jobs import CRASHED, HUNG, OK, STOPPED, Outcome
 
-__all__ = ["Outcome", "run_jobs", "mode", "run_isolated", "Resident", "mp_context", "default_workers", "connect", "OK", "CRASHED",
-           "STOPPED", "HUNG", "CONNECT_TIMEOUT_S"]
+__all__ = ["Outcome", "run_jobs", "mode", "run_isolated", "Resident", "mp_context", "default_workers", "connect",
+           "OK", "CRASHED", "STOPPED", "HUNG", "CONNECT_TIMEOUT_S"]
 
 def mp_context():
     """A multiprocessing context: fork where it is safe, spawn elsewhere.
@@ -148,10 +148,6 @@ def mode(n_jobs, workers=1, scheduler=None, isolate=False, fresh=False):
 
 def _passed(deadline):
     return deadline is not None and time.monotonic() > deadline
-
-
-def _remaining(deadline):
-    return None if deadline is None else max(0.0, deadline - time.monotonic())
 
 
 def _serial(fn, jobs, common, resource, deadline):
@@ -282,7 +278,7 @@ class _Worker:
         return self.proc.exitcode
 
 
-def _how(exitcode):
+def _how(exitcode):  # how a worker's process ended
     return f"signal {-exitcode}" if exitcode < 0 else f"exit status {exitcode}"
 
 
@@ -329,7 +325,7 @@ def _processes(fn, jobs, common, resource, deadline, workers, fresh, sim_timeout
                 while not w.single and pending and (not w.queue or len(w.queue) < depth and len(pending) >= workers):
                     w.give(*pending.popleft(), fn, common)
             busy = {w.conn: w for w in live if w.queue}
-            wait_s = _remaining(deadline)
+            wait_s = remaining(deadline)
             if watch is not None:
                 wait_s = watch.wake_in() if wait_s is None else min(wait_s, watch.wake_in())
             ready = connection.wait(list(busy), timeout=wait_s)
@@ -401,8 +397,7 @@ class Resident:
     alive = property(lambda self: not self.worker.conn.closed and self.worker.proc.is_alive(),
                      doc="Whether the process runs and can take calls.")
 
-    def submit(self, fn, *args):
-        """Ask for ``fn(*head, *args)`` (``head``: the opened resource); :meth:`result` answers."""
+    def submit(self, fn, *args):  # answered by result(), in order
         self.worker.give(-1, args, fn, ())
 
     def result(self, what, sim_timeout_s=None):
@@ -422,9 +417,8 @@ class Resident:
             try:
                 _, ok, payload = w.conn.recv()
             except (EOFError, OSError):
-                code = w.reap()
-                raise CosimError(f"{what}: the worker process crashed ({_how(code)}; the FMU may have crashed it)") \
-                    from None
+                how = _how(w.reap())
+                raise CosimError(f"{what}: the worker process crashed ({how}; the FMU may have crashed it)") from None
             w.queue.popleft()
             w.answered += 1
             if not ok:
@@ -433,9 +427,11 @@ class Resident:
             return payload
 
     def call(self, what, fn, *args, sim_timeout_s=None):
-        """``fn(*head, *args)`` in the resident process: :meth:`submit` and :meth:`result`."""
+        """``fn(*head, *args)`` in the resident process (:meth:`submit`, :meth:`result`)."""
         if not self.alive:
             raise CosimError(f"{what}: the worker process is gone")
+        while self.worker.queue:  # calls submitted earlier and not waited for (a warm-up)
+            self.result(what)
         self.submit(fn, *args)
         return self.result(what, sim_timeout_s)
 

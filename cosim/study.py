@@ -372,8 +372,6 @@ def preload(engine="auto"):
     import cosim.ripple  # noqa: F401
     import cosim.trimchoice  # noqa: F401
 
-    import control  # noqa: F401 - the closed-loop poles of cosim.crossover
-
     cosim.fmubuild.preload()  # each case builds its plant FMU: pymoca, its parser and first parse
     cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case
     import matplotlib.backends.backend_agg  # noqa: F401 - every case draws figures

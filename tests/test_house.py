@@ -24,6 +24,8 @@ PACKAGE = ROOT / "cosim"
 
 #: KEY of a ``# house: allow KEY`` mark -> why the private use cannot be avoided.
 ALLOWED = {
+    "os-exit": "os._exit is the standard library's documented way to end a process without the interpreter's "
+               "teardown (a forked child that must not run its parent's clean-up; cosim.cli.session's fast exit)",
     "libcosimpy-last-error": "libcosimpy 0.0.6 gives libcosim's last error message only through "
                              "libcosimpy._internal.get_last_error_message (cosim/libcosim.py, one place)",
     "libcosimpy-start-time": "libcosimpy 0.0.6's CosimExecution.from_step_size starts every execution at 0; "

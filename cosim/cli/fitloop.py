@@ -126,7 +126,7 @@ def draw_beside(draw, *args):
         except BaseException as exc:  # noqa: BLE001 - said in the parent as one error
             os.write(write, f"0\0{type(exc).__name__}: {exc}\0".encode())
             code = 2
-        os._exit(code)
+        os._exit(code)  # house: allow os-exit
     os.close(write)
 
     def join():

@@ -116,7 +116,7 @@ def _leave(code):
             stream.flush()
         except (OSError, ValueError):
             pass
-    os._exit(status)
+    os._exit(status)  # house: allow os-exit
 
 
 def run(invoke):
