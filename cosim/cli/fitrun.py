@@ -17,8 +17,8 @@ from cosim.cli.progress import Progress
 from cosim.cli.provenance import RUNTIME, options_from, provenance, sha256  # noqa: F401 - also offered here
 from cosim.errors import CosimError
 
-__all__ = ["pairs", "load_reference", "probe", "probe_on", "warm_on", "plant_spec_of", "check_axis", "open_spec", "plant_response", "measure_spec", "run_fit",
-           "options_from", "sha256", "RUNTIME", "Progress", "TRIM_SPEED_TOLERANCE_KT", "LOOP_NEEDS_MEASURED",
+__all__ = ["pairs", "load_reference", "probe", "probe_on", "warm_on", "plant_spec_of", "check_axis", "open_spec",
+           "plant_response", "measure_spec", "run_fit", "options_from", "sha256", "RUNTIME", "Progress", "TRIM_SPEED_TOLERANCE_KT", "LOOP_NEEDS_MEASURED",
            "trim_warning", "loop_for", "loop_line", "control_name", "provenance", "LOOP_OMEGA_TEXT"]
 
 #: A plant trimmed further than this from the manoeuvre's speed is said (kt).
