@@ -79,7 +79,9 @@ def _simulate(spec, command, kp, tl_s, ti_s, tau_s, tn_s, step_s, engine):
               help="Every box keeps the loop's phase margin at least this (deg); exit status 4 if none can.")
 @click.option("--min-gain-margin", "min_gm_db", type=float, default=None,
               help="Every box keeps the loop's gain margin at least this (dB).")
-@click.option("--workers", type=WORKERS, default=None, help="Local processes for the boxes [default: all cores].")
+@click.option("--workers", type=WORKERS, default=None,
+              help="Local processes for the boxes [default: one for a small fit, more for every further 2 s of "
+                   "estimated work, at most all cores].")
 @click.option("--scheduler", type=SCHEDULER, default=None, help="dask.distributed scheduler address: run the boxes there.")
 @click.option("--timeout", "timeout_s", type=float, default=None, callback=positive_seconds,
               help="Wall-clock limit (s) from the command's start: stop and write the best so far, marked "
