@@ -252,12 +252,13 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
         end, best_cost = [reachable["Kp"], reachable["TL"], reachable["TI"]], None
     active = bounds.active(end, free)
     finish = (reference, measured, options, end, best_cost, bounds, active)
-    what = f"{plant_spec.path}: the winner's re-run"
     if resident is not None and resident.alive:
         # on the plant the boxes ran on (a reset makes every run start alike): no fresh process
-        history, sigma, extra = resident.call(what, finish_on, *finish, sim_timeout_s=sim_timeout_s)
+        history, sigma, extra = resident.call(f"{plant_spec.path}: the winner's re-run", finish_on, *finish,
+                                              sim_timeout_s=sim_timeout_s)
     elif isolate:
-        history, sigma, extra = run_isolated(what, _finish, plant_spec, *finish, sim_timeout_s=sim_timeout_s)
+        history, sigma, extra = run_isolated(f"{plant_spec.path}: the winner's re-run", _finish, plant_spec, *finish,
+                                             sim_timeout_s=sim_timeout_s)
     else:
         history, sigma, extra = _finish(plant_spec, *finish)
     target = history.reference_rad if measured is None else measured.sample(history.time_s)
