@@ -118,7 +118,12 @@ def _draw_text(path, text):
     Path(path).write_text(text)
 
 
-def test_draw_beside_writes_in_a_child_and_says_its_error_here(tmp_path):
+@pytest.mark.parametrize("threads", [1, 2], ids=["forked", "here"])
+def test_draw_beside_writes_in_a_child_and_says_its_error_here(tmp_path, monkeypatch, threads):
+    import threading
+
+    # another thread alive (a test runner's, a dask client's): drawn in this process instead
+    monkeypatch.setattr(threading, "active_count", lambda: threads)
     join = draw_beside(_draw_text, tmp_path / "a.txt", "drawn")
     join()
     assert (tmp_path / "a.txt").read_text() == "drawn"

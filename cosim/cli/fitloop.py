@@ -107,11 +107,18 @@ def draw_beside(draw, *args):
 
     A 64-box fit's Bode figure takes about 0.4 s to draw, as long as its other files together,
     on a machine with a core to spare. Where forking is not safe (threads alive, not Linux) it
-    is drawn here, before ``join`` is returned. The child ends with :func:`os._exit`: nothing of
+    is drawn here, before ``join`` is returned (which raises its OSError). The child ends with :func:`os._exit`: nothing of
     this process (its workers' pipes, its temporary folder, its lock) is touched there.
     """
     if not (sys.platform.startswith("linux") and threading.active_count() == 1):
-        draw(*args)
+        try:
+            draw(*args)
+        except OSError as exc:
+            failed = exc
+
+            def join():
+                raise failed  # as the child's: when joined
+            return join
         return lambda: None
     read, write = os.pipe()
     pid = os.fork()
