@@ -47,7 +47,7 @@ from cosim.errors import CosimError
 from cosim.units import DEG_PER_RAD, RAD_PER_DEG
 
 __all__ = ["BodeMeasurement", "measure", "parse_omega", "write_bode", "PROBE_PILOT", "TRANSIENT_PULSES",
-           "DEFAULT_OMEGA_TEXT"]
+           "DEFAULT_OMEGA_TEXT", "MAX_WINDOW_S", "MAX_GROWTH", "dwell_window_s", "growth_rate"]
 
 #: The known pilot that closes the loop during the measurement: Kp, TL, TI (TL = TI: a pure gain).
 PROBE_PILOT = (0.05, 0.1, 0.1)
@@ -55,6 +55,30 @@ PROBE_PILOT = (0.05, 0.1, 0.1)
 TRANSIENT_PULSES = tuple(0.5 * k for k in range(16))
 #: The default grid, LOW:HIGH:N (rad/s, log-spaced).
 DEFAULT_OMEGA_TEXT = "0.1:30:60"
+#: The longest fit window (s) that still holds three periods; a slower sine gets as many whole
+#: periods as fit in it, at least one.
+MAX_WINDOW_S = 90.0
+#: How far the probe loop's free response may grow over a record. The probe pilot cannot hold
+#: an unstable plant's slow mode (the hover phugoid: yaw +0.23 1/s), which grows through the
+#: whole record; beyond about 1e6 rad the master stops the run as a runaway, and the fit needs
+#: the growing transient and the sine in the same double-precision record.
+MAX_GROWTH = 1e7
+
+
+def dwell_window_s(omega_rad_s, longest_s=MAX_WINDOW_S):
+    """The fit window of a sine dwell at ``omega_rad_s`` (s): three periods, or as many whole
+    periods as fit in ``longest_s`` (at least one), and never under 30 s."""
+    period = 2.0 * math.pi / omega_rad_s
+    periods = 3 if 3.0 * period <= longest_s else max(1, int(longest_s // period))
+    return max(periods * period, 30.0)
+
+
+def growth_rate(t, y):
+    """The growth rate (1/s) of a free response ``y(t)`` from its envelope over the last two
+    15 s spans of the record (0 when it does not grow)."""
+    a = np.max(np.abs(y[(t >= t[-1] - 30.0) & (t < t[-1] - 15.0)]), initial=0.0)
+    b = np.max(np.abs(y[t >= t[-1] - 15.0]), initial=0.0)
+    return math.log(b / a) / 15.0 if a > 0.0 and b > a else 0.0
 
 
 def parse_omega(text):
@@ -105,7 +129,9 @@ def measure(plant, omega_rad_s, step_s=0.01, amplitude_deg=1.0, settle_s=20.0, e
     plant : cosim.protocol.SteppedPlant
         An opened plant (sign, holds and parameters as the fit would use them).
     omega_rad_s : array_like
-        The frequencies (rad/s), each flown as its own sine dwell.
+        The frequencies (rad/s), each flown as its own sine dwell. Those whose dwell does not
+        fit in the record the loop allows (its free response grows at most :data:`MAX_GROWTH`
+        times) are left out: the result's ``omega_rad_s`` holds the ones measured.
     step_s : float
         Communication step (s).
     amplitude_deg : float
@@ -132,7 +158,17 @@ def measure(plant, omega_rad_s, step_s=0.01, amplitude_deg=1.0, settle_s=20.0, e
                             engine=engine)
         return h.response_rad, h.pilot_output_rad
 
-    windows = [max(3.0 * 2.0 * math.pi / wi, 30.0) for wi in w]
+    # how long a record the loop allows: its free response, from a pulse, over 40 s
+    t_probe = step_s * np.arange(int(round(40.0 / step_s)) + 1)
+    y_probe, _ = fly(t_probe, np.where(t_probe < 0.5 * step_s, amp, 0.0))
+    sigma = growth_rate(t_probe, y_probe - fly(t_probe, np.zeros_like(t_probe))[0])
+    record_s = settle_s + math.log(MAX_GROWTH) / sigma if sigma > 0.0 else math.inf
+    windows = [dwell_window_s(wi, min(MAX_WINDOW_S, record_s - settle_s)) for wi in w]
+    keep_w = np.array([settle_s + win <= record_s for win in windows])
+    if not keep_w.any():
+        raise CosimError(f"the probe loop grows e-fold every {1.0 / sigma:.3g} s: no frequency of the grid "
+                         f"fits in a {record_s:.0f} s record; measure above {2 * math.pi / (record_s - settle_s):.3g} rad/s")
+    w, windows = w[keep_w], [win for win, k in zip(windows, keep_w) if k]
     t_all = step_s * np.arange(int(round((settle_s + max(windows)) / step_s)) + 1)
     # the loop without excitation: what held inputs and trim offsets do by themselves,
     # subtracted from every run (superposition)
@@ -171,7 +207,7 @@ def measure(plant, omega_rad_s, step_s=0.01, amplitude_deg=1.0, settle_s=20.0, e
         residual[i] = max(res)
     if not np.all(np.isfinite(response)):
         raise CosimError("the measured response is not finite: the plant output does not follow its input")
-    return BodeMeasurement(w, response, residual, 1 + len(TRANSIENT_PULSES) + w.size)
+    return BodeMeasurement(w, response, residual, 3 + len(TRANSIENT_PULSES) + w.size)
 
 
 def write_bode(measurement, out_dir, title=""):

@@ -38,8 +38,12 @@ def bode_command(fmu, input_name, output_name, sign, holds, params, drives, incr
                      sim_timeout_s=default_sim_timeout(round(120.0 / step_s)))
     path = write_bode(m, out_dir, title=f"{Path(fmu).name}: {spec.input} -> {spec.output}, measured")
     worst = float(m.residual.max())
-    click.echo(f"{omega.size} frequencies {omega[0]:g}-{omega[-1]:g} rad/s, {m.simulations} simulations, "
+    w = m.omega_rad_s
+    click.echo(f"{w.size} frequencies {w[0]:g}-{w[-1]:g} rad/s, {m.simulations} simulations, "
                f"largest relative residual {worst:.2g}")
+    if w.size < omega.size:
+        click.echo(f"notice: {omega.size - w.size} frequencies below {w[0]:g} rad/s left out: the probe loop's "
+                   f"slow mode grows too far in the dwell they need (cosim.bode.MAX_GROWTH)", err=True)
     if worst > 1e-3:
         click.echo("notice: the residual is large: the plant is not linear and time-invariant at this amplitude", err=True)
     click.echo(f"wrote {path}, bode.png")
