@@ -178,7 +178,7 @@ def write_bode(measurement, out_dir, title=""):
     """bode.csv and bode.png of a :class:`BodeMeasurement` in ``out_dir``; returns the csv path."""
     from pathlib import Path
 
-    from cosim.figures import save_png, subplots
+    from cosim.figures import log_axes, save_png, subplots
     from cosim.results import atomic_write_text
 
     out = Path(out_dir)
@@ -194,6 +194,7 @@ def write_bode(measurement, out_dir, title=""):
     a1.set_title(title or "plant frequency response measured through the FMU")
     for ax in (a1, a2):
         ax.grid(True, which="both", alpha=0.3)
+    log_axes(a1, a2)
     fig.tight_layout()
     save_png(fig, out / "bode.png")
     return out / "bode.csv"

@@ -175,15 +175,15 @@ def bode_phase_deg(analysis):
 
 def plot_bode(analysis, path, title=""):
     """Bode plot of the open loop with the crossover marked."""
-    from cosim.figures import save_png, subplots
+    from cosim.figures import log_axes, save_png, subplots, thin
 
     w, L = analysis["omega_rad_s"], analysis["L"]
-    fig, (a1, a2) = subplots(2, 1, figsize=(7, 6), sharex=True)
-    a1.semilogx(w, 20 * np.log10(np.abs(L)))
+    fig, (a1, a2) = subplots(2, 1, figsize=(7, 6), dpi=100, sharex=True)
+    a1.semilogx(*thin(w, 20 * np.log10(np.abs(L))))
     a1.axhline(0.0, color="k", lw=0.8)
     a1.set_ylabel("|L| (dB)")
     wc, pm = analysis["crossover_rad_s"], analysis["phase_margin_deg"]
-    a2.semilogx(w, bode_phase_deg(analysis))
+    a2.semilogx(*thin(w, bode_phase_deg(analysis)))
     a2.axhline(-180.0, color="k", lw=0.8)
     a2.set_ylabel("phase of L (deg)")
     a2.set_xlabel("frequency (rad/s)")
@@ -193,5 +193,6 @@ def plot_bode(analysis, path, title=""):
         a1.set_title(f"{title}  omega_c = {wc:.2f} rad/s, phase margin = {pm:.1f} deg".strip())
     for ax in (a1, a2):
         ax.grid(True, which="both", alpha=0.3)
+    log_axes(a1, a2)
     fig.tight_layout()
-    save_png(fig, path, dpi=100)
+    save_png(fig, path)

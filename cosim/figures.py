@@ -2,6 +2,21 @@
 
 pyplot keeps global state and costs about 0.3 s to import; a :class:`matplotlib.figure.Figure`
 with the Agg canvas needs neither, and is safe in worker processes.
+
+Drawing is a good part of a study case's CPU time (issue 11), so the figures here are made
+the cheap way, with the same content:
+
+- an axes title sits at a fixed height above the axes (``axes.titley`` = 1): matplotlib
+  otherwise measures every tick label on each draw to see whether one sits on top;
+- a log axis labels its decades as plain text (``10⁻¹``, not math text parsed in every
+  figure) and has minor ticks (and grid lines) at 2 and 5 of each decade only
+  (:func:`log_axes`): each tick is a handful of artists to make and lay out;
+- a PNG is the drawn canvas without its (opaque) alpha channel, compressed fast (zlib level 1):
+  the same pixels, a file about 10 % larger, written in half the time;
+- a line with far more points than the picture has pixel columns is drawn from its extremes
+  per column (:func:`thin`), which is what the raster shows;
+- :func:`preload` readies matplotlib (fonts, text layout, the math text parser) in a process
+  that forks workers, so that each does not pay it again.
 """
 
 from __future__ import annotations
@@ -9,25 +24,161 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["subplots", "save_png"]
+import numpy as np
+
+__all__ = ["subplots", "save_png", "thin", "log_axes", "power_label", "preload", "THIN_COLUMNS"]
+
+# matplotlib settings of every figure made here (see the module docstring)
+_RC = {"axes.titley": 1.0}
+
+THIN_COLUMNS = 1000
+"""Columns :func:`thin` keeps extremes of: above the pixel width of the package's widest axes
+(about 700 px at 110 dpi), so that a thinned line rasterises as the full one."""
 
 
-def subplots(nrows=1, ncols=1, **kwargs):
+def subplots(nrows=1, ncols=1, dpi=110, **kwargs):
     """``(figure, axes)`` like ``pyplot.subplots``, on a non-interactive Agg canvas.
 
-    ``figsize`` (inches) goes to the figure, everything else to ``Figure.subplots``.
+    ``figsize`` (inches) and ``dpi`` (the PNG's, :func:`save_png`) go to the figure,
+    everything else to ``Figure.subplots``. A figure laid out (``tight_layout``) at the dpi it
+    is drawn at measures its text once: the measures are kept per resolution.
     """
+    import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=kwargs.pop("figsize", None))
-    FigureCanvasAgg(fig)
-    return fig, fig.subplots(nrows, ncols, **kwargs)
+    with matplotlib.rc_context(_RC):  # read when an axes is made
+        fig = Figure(figsize=kwargs.pop("figsize", None), dpi=dpi)
+        FigureCanvasAgg(fig)
+        return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
-def save_png(fig, path, dpi=110):
-    """Save ``fig`` to ``path`` through a temporary file and an atomic rename."""
+def save_png(fig, path, dpi=None):
+    """Draw ``fig`` at ``dpi`` (default: the figure's, :func:`subplots`) and save it as a PNG
+    to ``path`` (a temporary file, then an atomic rename).
+
+    The pixels are those of ``fig.savefig(path, dpi=dpi)`` (a figure's background is opaque);
+    the file holds them as RGB, compressed at zlib level 1.
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=dpi)
+    _write_png(fig, tmp, dpi)
     os.replace(tmp, path)
+
+
+def _write_png(fig, file, dpi=None):
+    from PIL import Image
+
+    dpi = fig.get_dpi() if dpi is None else dpi
+    if dpi != fig.get_dpi():
+        fig.set_dpi(dpi)
+    canvas = fig.canvas
+    canvas.draw()
+    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+    image.convert("RGB").save(file, format="png", compress_level=1, dpi=(dpi, dpi))
+
+
+def log_axes(*axes):
+    """The log (and symlog) x and y axes of ``axes`` made cheap to draw, with the same grid and labels:
+    major labels ``10⁻¹``, ``10⁰``, ``10¹`` as plain text with superscript digits (matplotlib
+    writes them as math text, parsed again for every figure), and, on an axis that spans a
+    decade or more, minor ticks (and grid lines) at 2 and 5 of each decade instead of at 2 to 9
+    (each tick is a handful of artists to make and lay out). Call it after the data are
+    plotted."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for ax in axes:
+        for axis, limits in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+            scale = axis.get_scale()
+            if scale not in ("log", "symlog"):
+                continue
+            axis.set_major_formatter(FuncFormatter(power_label))
+            low, high = sorted(limits)
+            if scale == "log" and low > 0 and high / low >= 10.0:
+                axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+                axis.set_minor_formatter(NullFormatter())
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def power_label(value, pos=None):
+    """A tick label: ``10`` with a superscript exponent for a power of ten (``10⁻²``), else
+    the number (``%g``), negative ones with matplotlib's minus sign (U+2212); ``pos`` (unused)
+    is the tick's index, for matplotlib's FuncFormatter.
+
+    Examples
+    --------
+    >>> power_label(0.01), power_label(1.0), power_label(100.0), power_label(-10.0), power_label(0.0), power_label(3.0)
+    ('10⁻²', '10⁰', '10²', '−10¹', '0', '3')
+    """
+    sign = "\u2212" if value < 0 else ""  # matplotlib's minus sign
+    if value == 0 or not np.isfinite(value):
+        return f"{value:g}"
+    exponent = round(float(np.log10(abs(value))))
+    if not np.isclose(abs(value), 10.0 ** exponent, rtol=1e-9):
+        return sign + f"{abs(value):g}"
+    return sign + "10" + str(exponent).translate(_SUPERSCRIPT)
+
+
+def thin(x, y, columns=THIN_COLUMNS):
+    """The points of a line that show at ``columns`` columns: ``(x, y)`` unchanged when short,
+    else, in each of ``columns`` runs of consecutive points, the first, the lowest, the
+    highest and the last, in their order (the M4 reduction: the line rasterises the same when
+    a run spans no more than a pixel column).
+
+    Parameters
+    ----------
+    x, y : array_like
+        The line's points, ``x`` evenly spaced in the plotted coordinate (time, or the log of
+        a logarithmic frequency grid) so that runs of equal length are equal widths.
+    columns : int
+        How many runs.
+
+    Returns
+    -------
+    x, y : numpy.ndarray
+        At most ``4 * columns`` points, among them every run's extremes (so the global ones,
+        and the first and last point).
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 10.0, 10001)
+    >>> tx, ty = thin(t, np.sin(t), columns=100)
+    >>> len(tx) <= 400, float(ty.max()) == float(np.sin(t).max()), (tx[0], tx[-1]) == (t[0], t[-1])
+    (True, True, True)
+    """
+    x, y = np.asarray(x), np.asarray(y)
+    n = len(y)
+    if n <= 4 * columns:
+        return x, y
+    run = -(-n // columns)  # points a run (the last run may be shorter)
+    runs = -(-n // run)
+    # the last run padded with the last point: its index is the one kept then
+    grid = np.concatenate([y, np.repeat(y[-1:], runs * run - n)]).reshape(runs, run)
+    first = np.arange(runs) * run
+    # argmin/argmax pick a NaN when a run has one: the gap in the line stays
+    keep = np.concatenate([first, first + grid.argmin(axis=1), first + grid.argmax(axis=1), first + run - 1])
+    keep = np.unique(np.minimum(keep, n - 1))
+    return x[keep], y[keep]
+
+
+def preload():
+    """Import matplotlib's figure and ready what its first figure in a process otherwise
+    readies (font lookup and loading, text layout, the math text parser, PNG writing), for a
+    process that then forks workers which draw (:func:`cosim.study.preload`)."""
+    import io
+
+    for dpi in (100, 110):  # the package's two resolutions: fonts are sized per dpi
+        fig, (a1, a2) = subplots(2, 1, figsize=(3, 3), dpi=dpi)
+        a1.semilogx([0.1, 10.0], [0.0, 1.0], label="x")
+        a1.set_title("title")
+        a1.legend(loc="best", fontsize="small")
+        a2.plot([0.0, 1.0], [0.0, 1.0])
+        a2.set_xlabel("x (s)")
+        a2.set_ylabel("y (deg$^2$)")
+        for ax in (a1, a2):
+            ax.grid(True, which="both", alpha=0.3)
+        log_axes(a1)
+        fig.tight_layout()
+        _write_png(fig, io.BytesIO())

@@ -294,18 +294,18 @@ def pilot_from_fit(path):
 
 def plot(res: FlyResult, file):
     """fly.png: reference and response attitude, and the flown against the desired path."""
-    from cosim.figures import save_png, subplots
+    from cosim.figures import save_png, subplots, thin
 
     fig, (a1, a2) = subplots(2, 1, figsize=(8, 7))
-    a1.plot(res.time_s, res.reference_rad * DEG_PER_RAD, label="reference (inverse simulation)")
-    a1.plot(res.time_s, res.response_rad * DEG_PER_RAD, label="nonlinear aircraft, fitted pilot")
+    a1.plot(*thin(res.time_s, res.reference_rad * DEG_PER_RAD), label="reference (inverse simulation)")
+    a1.plot(*thin(res.time_s, res.response_rad * DEG_PER_RAD), label="nonlinear aircraft, fitted pilot")
     a1.set_xlabel("time (s)")
     a1.set_ylabel(f"{AXES[res.axis].state} change (deg)")
     a1.set_title(f"{res.name} level {res.level}: {res.axis} pilot on the nonlinear FMU")
     a1.legend(loc="best")
     for i, (name, style) in enumerate((("north", "C0"), ("east", "C1"), ("down", "C2"))):
-        a2.plot(res.time_s, res.desired_m[:, i], "--", color=style, label=f"{name}, desired")
-        a2.plot(res.time_s, res.position_m[:, i], color=style, label=f"{name}, flown")
+        a2.plot(*thin(res.time_s, res.desired_m[:, i]), "--", color=style, label=f"{name}, desired")
+        a2.plot(*thin(res.time_s, res.position_m[:, i]), color=style, label=f"{name}, flown")
     a2.set_xlabel("time (s)")
     a2.set_ylabel("earth position (m)")
     a2.set_title(f"largest path deviation {np.max(res.path_deviation_m):.1f} m")

@@ -63,12 +63,12 @@ def study_figures(out_dir, table, records):
     list of str
         The names of the figures written.
     """
-    from cosim.figures import save_png, subplots
+    from cosim.figures import log_axes, save_png, subplots
 
     out = Path(out_dir)
     names = []
     for mte in dict.fromkeys(r.mte for r in records):
-        fig, ax = subplots(figsize=(8, 4))
+        fig, ax = subplots(figsize=(8, 4), dpi=100)
         drawn = False
         for r in sorted((r for r in records if r.mte == mte), key=lambda r: r.level):
             if r.history is not None:
@@ -85,11 +85,11 @@ def study_figures(out_dir, table, records):
         ax.legend()
         fig.tight_layout()
         name = f"commands_{mte}.png"
-        save_png(fig, out / name, dpi=100)
+        save_png(fig, out / name)
         names.append(name)
     ok = _finished(table)
     if len(ok):
-        fig, axes = subplots(1, 4, figsize=(14, 3.8))
+        fig, axes = subplots(1, 4, figsize=(14, 3.8), dpi=100)
         for col, ax, label in zip(("Kp", "TL", "TI", "cost"), axes, ("Kp (-)", "TL (s)", "TI (s)", "cost J (deg^2)")):
             for i, (mte, group) in enumerate(ok.groupby("mte", sort=False)):
                 for method, style in (("tracking", "o-"), ("margin", "s--")):
@@ -102,9 +102,10 @@ def study_figures(out_dir, table, records):
             ax.grid(True, alpha=0.3)
         axes[0].legend(fontsize=6)
         axes[3].set_yscale("log")
+        log_axes(axes[3])
         fig.suptitle("solid: tracking-only estimate (published method); dashed: margin-constrained estimate", fontsize=9)
         fig.tight_layout()
-        save_png(fig, out / "parameters.png", dpi=100)
+        save_png(fig, out / "parameters.png")
         names.append("parameters.png")
     return names
 

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 
 from cosim.columns import FIT_FILES, SIMULATE_FILES, columns_entry
-from cosim.figures import save_png, subplots
+from cosim.figures import save_png, subplots, thin
 from cosim.units import DEG_PER_RAD
 
 __all__ = ["write_fit", "write_simulation", "write_history", "plot_comparison", "summary_table", "atomic_write_text",
@@ -62,16 +62,16 @@ def plot_comparison(history, path, title="", measured=None, control=""):
     time, reference, response, pilot = (frame[c] for c in frame.columns[:4])
     unit = getattr(history, "output_unit", "")
     fig, (ax1, ax2) = subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    ax1.plot(time, reference, "k--", label="reference (command)")
+    ax1.plot(*thin(time, reference), "k--", label="reference (command)")
     if measured is not None:
-        ax1.plot(time, measured.sample(history.time_s) * DEG_PER_RAD, "C2", lw=0.8, label="measured")
-    ax1.plot(time, response, "C0", label="response (fitted pilot)" if measured is not None else "response")
+        ax1.plot(*thin(time, measured.sample(history.time_s) * DEG_PER_RAD), "C2", lw=0.8, label="measured")
+    ax1.plot(*thin(time, response), "C0", label="response (fitted pilot)" if measured is not None else "response")
     ax1.set_ylabel(f"output ({unit})" if unit else "attitude change (deg)")
     ax1.legend(loc="best")
     ax1.grid(True, alpha=0.3)
     if title:
         ax1.set_title(title)
-    ax2.plot(time, pilot, "C1")
+    ax2.plot(*thin(time, pilot), "C1")
     unit_in = "FMU input unit" if unit else "deg"
     ax2.set_ylabel(f"pilot demand on {control} ({unit_in})" if control else f"pilot control demand ({unit_in})")
     ax2.set_xlabel("time (s)")

@@ -376,7 +376,9 @@ def preload(engine="auto"):
 
     cosim.fmubuild.preload()  # each case builds its plant FMU: pymoca, its parser and first parse
     cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case
-    import matplotlib.backends.backend_agg  # noqa: F401 - every case draws figures
+    from cosim.figures import preload as ready_figures
+
+    ready_figures()  # every case draws figures: matplotlib's first figure is readied here, once
 
     if engine != "fmpy":
         from cosim.compiled import preload as ready_loop

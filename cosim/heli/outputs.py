@@ -43,7 +43,7 @@ def linear_record(heli, trim_result, reduce=True):
 
 def bode_plot(A, B, axis, path, band=(0.1, 20.0)):
     """Magnitude and phase of the full and reduced transfer functions of one axis."""
-    from cosim.figures import save_png, subplots
+    from cosim.figures import log_axes, save_png, subplots
 
     w = np.logspace(-2, 2, 400)
     full = axis_tf(A, B, axis)
@@ -62,6 +62,7 @@ def bode_plot(A, B, axis, path, band=(0.1, 20.0)):
     ax2.set_xlabel("frequency (rad/s)")
     ax1.set_title(f"{full.output}/{full.input}")
     ax1.legend()
+    log_axes(ax1, ax2)
     fig.tight_layout()
     save_png(fig, path)
     return path
