@@ -1,0 +1,77 @@
+"""cosim.figures: the cheap way of drawing keeps what a figure shows (issue 11)."""
+
+import io
+
+import matplotlib
+import numpy as np
+import pytest
+from PIL import Image
+
+from cosim.figures import log_axes, power_label, save_png, subplots, thin
+
+
+def test_thin_keeps_every_runs_extremes_in_order():
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 74.0, 7401)
+    y = np.sin(t) + 0.3 * rng.standard_normal(t.size)
+    tx, ty = thin(t, y, columns=500)
+    assert len(tx) <= 4 * 500 and len(tx) < len(t) / 3
+    assert np.all(np.diff(tx) > 0)  # the points keep their order
+    assert (tx[0], ty[0], tx[-1], ty[-1]) == (t[0], y[0], t[-1], y[-1])
+    assert ty.max() == y.max() and ty.min() == y.min()
+    # every run of consecutive points keeps its own lowest and highest point
+    edges = np.arange(0, t.size, -(-t.size // 500))
+    for start, stop in zip(edges, list(edges[1:]) + [t.size]):
+        inside = (tx >= t[start]) & (tx <= t[stop - 1])
+        assert ty[inside].max() == y[start:stop].max() and ty[inside].min() == y[start:stop].min()
+    # a thinned point is a point of the line
+    assert np.array_equal(ty, y[np.searchsorted(t, tx)])
+
+
+def test_thin_leaves_a_short_line_and_keeps_a_gap():
+    t = np.arange(100.0)
+    assert len(thin(t, t, columns=50)[0]) == 100
+    y = np.sin(t / 3.0).repeat(100)
+    y[5000] = np.nan  # a gap in the line stays a gap
+    assert np.isnan(thin(np.arange(y.size), y, columns=100)[1]).any()
+
+
+def test_save_png_writes_the_pixels_savefig_draws(tmp_path):
+    fig, (a1, a2) = subplots(2, 1, figsize=(4, 3), sharex=True)
+    a1.plot([0, 1, 2], [0, 1, 0], label="a")
+    a1.set_title("title")
+    a1.legend()
+    a2.plot([0, 1, 2], [1, 0, 1])
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=110, format="png")
+    save_png(fig, tmp_path / "f.png")
+    ours = np.asarray(Image.open(tmp_path / "f.png"))
+    theirs = np.asarray(Image.open(buf))
+    assert ours.shape == theirs.shape[:2] + (3,) and (theirs[..., 3] == 255).all()
+    assert np.array_equal(ours, theirs[..., :3])
+    assert Image.open(tmp_path / "f.png").info["dpi"] == pytest.approx((110, 110), abs=0.05)  # pHYs: per metre
+    assert not list(tmp_path.glob(".*.tmp.png"))
+
+
+def test_the_title_height_setting_stays_inside_the_figures():
+    before = matplotlib.rcParams["axes.titley"]
+    fig, ax = subplots()
+    assert matplotlib.rcParams["axes.titley"] == before
+    ax.set_title("t")
+    fig.canvas.draw()
+    # the title sits just above the axes
+    assert 0 <= ax.title.get_window_extent().y0 - ax.bbox.y1 < 15
+
+
+def test_log_axes_label_decades_in_plain_text_with_minor_ticks_at_2_and_5():
+    fig, ax = subplots()
+    ax.semilogx(np.logspace(-2, 2, 50), np.arange(50.0))
+    log_axes(ax)
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
+    assert "10⁻¹" in labels and "10⁰" in labels and not any("$" in s for s in labels)
+    minor = ax.xaxis.get_minorticklocs()
+    within = minor[(minor > 1.0) & (minor < 10.0)]
+    assert np.allclose(within, [2.0, 5.0])
+    assert power_label(-100.0) == "\u221210²" and power_label(0.5) == "0.5"
