@@ -169,16 +169,12 @@ def preload():
     process that then forks workers which draw (:func:`cosim.study.preload`)."""
     import io
 
-    for dpi in (100, 110):  # the package's two resolutions: fonts are sized per dpi
-        fig, (a1, a2) = subplots(2, 1, figsize=(3, 3), dpi=dpi)
-        a1.semilogx([0.1, 10.0], [0.0, 1.0], label="x")
-        a1.set_title("title")
-        a1.legend(loc="best", fontsize="small")
-        a2.plot([0.0, 1.0], [0.0, 1.0])
-        a2.set_xlabel("x (s)")
-        a2.set_ylabel("y (deg$^2$)")
-        for ax in (a1, a2):
-            ax.grid(True, which="both", alpha=0.3)
-        log_axes(a1)
-        fig.tight_layout()
-        _write_png(fig, io.BytesIO())
+    # one small figure: the font files, their lookup and the PNG writer are shared by every size
+    fig, (a1, a2) = subplots(2, 1, figsize=(2, 2))
+    a1.semilogx([0.1, 10.0], [0.0, 1.0], label="x")
+    a1.set_title("title")
+    a1.legend(loc="best", fontsize="small")
+    a2.set_xlabel("x (s)")
+    a2.set_ylabel("y (deg$^2$)")
+    log_axes(a1)
+    _write_png(fig, io.BytesIO())
