@@ -361,16 +361,13 @@ def preload(engine="auto"):
     first fork, each case starts with it (a few seconds of imports and numba's cache a case
     otherwise spends on its own). The results do not depend on it.
     """
-    import cosim.crossover  # noqa: F401 - each one is a module run_case imports
-    import cosim.fit  # noqa: F401
-    import cosim.fmubuild  # noqa: F401
-    import cosim.heli.outputs  # noqa: F401
-    import cosim.heli.plants  # noqa: F401
-    import cosim.inverse  # noqa: F401
-    import cosim.landscape  # noqa: F401
-    import cosim.results  # noqa: F401
-    import cosim.ripple  # noqa: F401
-    import cosim.trimchoice  # noqa: F401
+    import gc, importlib  # noqa: E401
+
+    # each one is a module run_case imports (pandas: every case writes its histories with it)
+    for name in ("cosim.crossover", "cosim.fit", "cosim.fmubuild", "cosim.heli.outputs", "cosim.heli.plants",
+                 "cosim.inverse", "cosim.landscape", "cosim.results", "cosim.ripple", "cosim.trimchoice", "pandas"):
+        importlib.import_module(name)
+    import cosim.fmubuild
 
     cosim.fmubuild.preload()  # each case builds its plant FMU: pymoca, its parser and first parse
     cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case
@@ -385,6 +382,9 @@ def preload(engine="auto"):
         from cosim.fly_loop import preload as ready_fly
 
         ready_fly()  # and so is the nonlinear FMU that every case's estimates fly (cosim.fly_study)
+    # what is loaded now lives as long as the process: kept out of every collection a case makes
+    gc.collect()
+    gc.freeze()
 
 
 def _run_cases(todo, out, options, workers, scheduler, progress, done, total, timeout_s, sim_timeout_s=None):
