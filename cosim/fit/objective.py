@@ -322,8 +322,10 @@ def best_feasible_visited(objective, limits, pilot, box):
     new simulation; their margins are analytic.
     """
     for x, cost in sorted(objective.cache.items(), key=lambda kv: (kv[1], kv[0])):
-        inside = all(lo <= v <= hi for v, (lo, hi) in zip(x, box))
-        if inside and math.isfinite(cost) and limits.violation(list(x), pilot) == 0.0:
+        if not (math.isfinite(cost) and all(lo <= v <= hi for v, (lo, hi) in zip(x, box))):
+            continue
+        # the margins first: most points fail them, and the closed-loop poles cost ten times more
+        if min(limits.margin_values(list(x), pilot)[0], default=0.0) >= 0.0 and limits.violation(list(x), pilot) == 0.0:
             return [float(v) for v in x], float(cost)
     return None
 
