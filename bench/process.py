@@ -29,17 +29,18 @@ FIT_GOAL_S = 2.5
 STUDY_GOAL_S = 20.0
 
 
-def _env():
+def _env(**extra):
     # the command line of this tree, whatever cosim the virtualenv has installed
-    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""), **extra)
 
 
-def best_wall(argv, repeats, cwd=None):
-    """Best wall time (s) of ``repeats`` runs of ``argv``; raises if a run fails."""
+def best_wall(argv, repeats, cwd=None, env=None):
+    """Best wall time (s) of ``repeats`` runs of ``argv`` (``env``: extra variables); raises if a
+    run fails."""
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        proc = subprocess.run(argv, capture_output=True, text=True, env=_env(), cwd=cwd or ROOT)
+        proc = subprocess.run(argv, capture_output=True, text=True, env=_env(**(env or {})), cwd=cwd or ROOT)
         wall = time.perf_counter() - t0
         if proc.returncode != 0:
             raise RuntimeError(f"{' '.join(map(str, argv))} failed ({proc.returncode}): {proc.stderr[-2000:]}")
@@ -139,8 +140,15 @@ def fit_process_vs_library(fmu, repeats=3):
 
 
 def study_process():
-    """``cosim study`` of all 12 cases as one process (wall s)."""
+    """``cosim study`` of all 12 cases as one process (wall s): first with an empty object
+    cache (:mod:`cosim.fmubuild.compiler`: every plant FMU compiled, as on a fresh machine), the
+    goal's figure, then again with the objects that run left."""
     with tempfile.TemporaryDirectory(prefix="cosim-bench-study-") as tmp:
-        wall = best_wall([sys.executable, "-m", "cosim", "study", "--out", str(Path(tmp) / "study")], 1, cwd=tmp)
-    return {"wall_s": wall, "cases": 12, "goal_s": STUDY_GOAL_S, "goal_met": wall <= STUDY_GOAL_S,
-            "how": "one run of `cosim study --out DIR` (every core)"}
+        env = {"COSIM_OBJECT_CACHE": str(Path(tmp) / "objects")}
+        argv = [sys.executable, "-m", "cosim", "study", "--out", str(Path(tmp) / "study"), "--overwrite"]
+        wall = best_wall(argv, 1, cwd=tmp, env=env)
+        warm = best_wall(argv, 1, cwd=tmp, env=env)
+    return {"wall_s": wall, "wall_s_object_cache_warm": warm, "cases": 12, "goal_s": STUDY_GOAL_S,
+            "goal_met": wall <= STUDY_GOAL_S,
+            "how": "one run of `cosim study --out DIR` (every core) with an empty object cache, then one more "
+                   "with the cache it filled"}

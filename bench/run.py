@@ -326,7 +326,7 @@ def main():
         # a manoeuvre of about 30 s (issue 6: a 30 s manoeuvre's 64-box fit in under 5 s on 2 cores)
         "fit_64_boxes_30s": full_fit(mte_reference("quick-hop", 3)),
         "fit_64_boxes_margin": margin_fit(ref),
-        # the study's case whose pilot loop no pilot within the bounds keeps stable (20 kt sideways)
+        # the study's hardest margin case: 20 kt sideways, a slow unstable pair held by a right-half-plane zero
         "fit_64_boxes_margin_side_step": margin_fit(mte_reference("side-step", 1), "roll", ("side-step", 1)),
     }
     s = study()
