@@ -387,6 +387,12 @@ def _fly_cached(key, level, step, items, smoothing_s=0.0, aircraft=None):
     return solve(fp, model=default_model(aircraft=aircraft), step_s=step)
 
 
+def clear_cache():
+    """Forget the inverse simulations :func:`fly` keeps in this process (the next call flies
+    again; a long-running process frees their memory this way)."""
+    _fly_cached.cache_clear()
+
+
 def command(name: str, level: int, step_s: float | None = None, *, smoothing_s: float = 0.0,
             aircraft=None, **overrides) -> Reference:
     """The pilot's command for MTE ``name`` at HQ ``level``: the attitude change of the

@@ -122,6 +122,7 @@ def test_fresh_runs_every_job_in_a_process_of_its_own():
     assert len({o.value for o in out.values()}) == 3
 
 
+@pytest.mark.slow  # waits out an 8 s deadline
 def test_the_deadline_kills_what_runs(tmp_path):
     pids = tmp_path / "pids"
     t0 = time.monotonic()

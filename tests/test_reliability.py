@@ -247,6 +247,7 @@ def test_workers_above_the_cores_are_clamped_with_a_notice():
     assert f"notice: --workers 1000 is more than the {cores} cores here; using {cores}" in r.output
 
 
+@pytest.mark.slow  # waits out the 5 s connect limit
 def test_an_unreachable_scheduler_is_one_line_within_seconds(pitch_fmu):
     t0 = time.perf_counter()
     assert_one_line(run("fit", "--fmu", pitch_fmu, "--reference", DEMO, "--splits", 1,
@@ -286,7 +287,11 @@ def test_the_box_count_and_the_memory_are_checked_before_starting(monkeypatch):
 
 
 def test_the_fit_time_limit_counts_the_preparation_too(pitch_fmu):
-    # the command's inverse simulation alone takes longer than this limit
+    # the command's inverse simulation alone takes longer than this limit (flown anew: an
+    # earlier test in this process may have flown it already)
+    from cosim import inverse
+
+    inverse.clear_cache()
     line = assert_one_line(run("fit", "--fmu", pitch_fmu, "--mte", "quick-hop", "--level", 1, "--timeout", 0.05),
                            "the time limit of 0.05 s passed before any box finished")
     assert "prepared" in line
