@@ -19,8 +19,7 @@ For each case (an MTE at a level), in its own folder:
    response), method ``margin``, in ``margin/``; a case where no pilot within the bounds keeps
    them has status ``infeasible`` and reports the best reachable margin;
 7. the cost landscape over Kp, TL, the stability boundary, both optima (``landscape.png``);
-8. ``case.json``, written last: its presence means the case is finished (the ``margin`` row
-   inside it).
+8. ``case.json``, written last: the case is finished when it is there (the ``margin`` row in it).
 
 Cases run in separate processes, longest first, so an FMU that crashes its process fails that
 case only. A stopped study keeps its finished cases; ``resume=True`` skips them. At the end every
@@ -32,6 +31,7 @@ earlier run alike), and the table (``table.csv``, ``table.md``), the figures and
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
 import shutil
@@ -361,14 +361,13 @@ def preload(engine="auto"):
     first fork, each case starts with it (a few seconds of imports and numba's cache a case
     otherwise spends on its own). The results do not depend on it.
     """
-    import gc, importlib  # noqa: E401
+    import importlib
 
     # each one is a module run_case imports (pandas: every case writes its histories with it)
     for name in ("cosim.crossover", "cosim.fit", "cosim.fmubuild", "cosim.heli.outputs", "cosim.heli.plants",
                  "cosim.inverse", "cosim.landscape", "cosim.results", "cosim.ripple", "cosim.trimchoice", "pandas"):
         importlib.import_module(name)
     import cosim.fmubuild
-
     cosim.fmubuild.preload()  # each case builds its plant FMU: pymoca, its parser and first parse
     cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case
     from cosim.figures import preload as ready_figures
@@ -425,6 +424,7 @@ def _run_cases(todo, out, options, workers, scheduler, progress, done, total, ti
     finally:
         runs.close()  # an interrupt in this loop's body: the cases still running are killed first
         shutil.rmtree(scratch, ignore_errors=True)
+        gc.unfreeze()  # preload's freeze was for the forks: this process collects them again
     for index in sorted(set(range(len(todo))) - seen):
         _write_failure(*todo[index], out / case_dir_name(*todo[index]), "not started: the study's --timeout passed first")
     return stopped + len(todo) - len(seen) > 0

@@ -124,7 +124,7 @@ def test_killed_study_resumes_to_the_same_table(tmp_path):
     broken = tmp_path / "broken"
     proc = subprocess.Popen(_study_cmd(broken), cwd=ROOT, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    first = broken / case_dir_name("hover-turn", 3) / "case.json"
+    first = broken / case_dir_name("quick-hop", 3) / "case.json"  # the longer manoeuvre runs first
     deadline = time.monotonic() + 120
     while not first.exists() and time.monotonic() < deadline:
         time.sleep(0.05)
