@@ -32,6 +32,8 @@ from cosim.fmubuild.codegen import OdeModel, flatten, generate_c, has_affine_out
 from cosim.fmubuild.modeldesc import build_description, fmi2_model_description, fmi3_model_description
 
 WRAPPER_DIR = Path(__file__).parent / "wrapper"
+#: The wrapper's headers every FMU's sources carry (and its GUID hashes).
+WRAPPER_HEADERS = ("cosim_core.h", "cosim_linalg.h")
 SUBSTEP_MAX_S = 1e-3
 """Largest RK4 substep inside doStep, s; the error is O(h^4) (cosim_core.h)."""
 SUBSTEP_MAX_LAMBDA_H = 0.05
@@ -196,12 +198,13 @@ def build_native_fmu(mo_file: str | Path, model_name: str, out: str | Path, fmi_
         generate_c(model, ident, src)
         wrapper = f"fmi{fmi_version}_cs.c"
         shutil.copy(WRAPPER_DIR / wrapper, src / wrapper)
-        shutil.copy(WRAPPER_DIR / "cosim_core.h", src / "cosim_core.h")
+        for h in WRAPPER_HEADERS:
+            shutil.copy(WRAPPER_DIR / h, src / h)
         for h in _HEADERS[fmi_version]:
             shutil.copy(_fmi_headers_dir() / h, src / h)
         c_files = [wrapper, f"{ident}_ode.c"]
         digest = hashlib.sha256()
-        for f in c_files + [f"{ident}_ode.h", "cosim_core.h"]:
+        for f in c_files + [f"{ident}_ode.h", *WRAPPER_HEADERS]:
             digest.update((src / f).read_bytes())
         digest.update(repr((fmi_version, ident, method, [(v.name, v.start) for v in model.parameters])).encode())
         guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"

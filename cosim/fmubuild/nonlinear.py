@@ -40,7 +40,7 @@ import numpy as np
 from cosim.axes import CONTROLS, STATE_UNITS, STATES
 from cosim.errors import CosimError
 from cosim.fmubuild.codegen import OdeModel, Var
-from cosim.fmubuild.native import FMI_HEADERS, WRAPPER_DIR, c_array, fmi_headers_dir, model_config_h, package
+from cosim.fmubuild.native import FMI_HEADERS, WRAPPER_DIR, WRAPPER_HEADERS, c_array, fmi_headers_dir, model_config_h, package
 from cosim.units import KT_TO_M_S, RAD_PER_DEG
 
 #: Largest abs(lambda) h of an RK4 substep (fastest eigenvalue of the linearisation).
@@ -196,13 +196,13 @@ def _sources(src, ident, fmi_version, heli):
         gen.add(ca.Function(f"{ident}_{f.name()}", ins, f.call(ins), f.name_in(), f.name_out()))
     gen.generate(str(src) + "/")
     wrapper = f"fmi{fmi_version}_cs.c"
-    for f in (wrapper, "cosim_core.h", "heli_init.c"):
+    for f in (wrapper, *WRAPPER_HEADERS, "heli_init.c"):
         shutil.copy(WRAPPER_DIR / f, src / f)
     for h in FMI_HEADERS[fmi_version]:
         shutil.copy(fmi_headers_dir() / h, src / h)
     c_files = [wrapper, f"{ident}_ode.c", "heli_init.c"]
     digest = hashlib.sha256()
-    for f in c_files + [f"{ident}_ode.h", "cosim_core.h"]:
+    for f in c_files + [f"{ident}_ode.h", *WRAPPER_HEADERS]:
         digest.update((src / f).read_bytes())
     digest.update(repr((fmi_version, ident, h_sub, [(v.name, v.start) for v in model.parameters])).encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"

@@ -40,6 +40,7 @@
 #include <string.h>
 
 #include "model_config.h"
+#include "cosim_linalg.h"
 
 #ifndef MODEL_LTI
 #define MODEL_LTI 0
@@ -272,38 +273,6 @@ static double core_output(CoreState *s, unsigned i) {
 }
 
 #if MODEL_LTI
-/* Solve a X = b in place for the n x n row-major a (LU with partial pivoting), m right-hand
- * sides: b is n x m row-major and receives the solution. Returns 0, or 1 if a is singular. */
-static int core_solve(int n, int m, double *a, double *b) {
-    int i, j, k, piv;
-    double t, best;
-    for (k = 0; k < n; k++) {
-        piv = k;
-        best = fabs(a[k * n + k]);
-        for (i = k + 1; i < n; i++)
-            if (fabs(a[i * n + k]) > best) { best = fabs(a[i * n + k]); piv = i; }
-        if (!(best > 0.0)) return 1;
-        if (piv != k) {
-            for (j = 0; j < n; j++) { t = a[k * n + j]; a[k * n + j] = a[piv * n + j]; a[piv * n + j] = t; }
-            for (j = 0; j < m; j++) { t = b[k * m + j]; b[k * m + j] = b[piv * m + j]; b[piv * m + j] = t; }
-        }
-        for (i = k + 1; i < n; i++) {
-            t = a[i * n + k] / a[k * n + k];
-            if (t == 0.0) continue;
-            for (j = k; j < n; j++) a[i * n + j] -= t * a[k * n + j];
-            for (j = 0; j < m; j++) b[i * m + j] -= t * b[k * m + j];
-        }
-    }
-    for (k = n - 1; k >= 0; k--) {
-        for (j = 0; j < m; j++) {
-            t = b[k * m + j];
-            for (i = k + 1; i < n; i++) t -= a[k * n + i] * b[i * m + j];
-            b[k * m + j] = t / a[k * n + k];
-        }
-    }
-    return 0;
-}
-
 /* c = a b for n x n row-major matrices (c must not alias a or b). */
 static void core_matmul(int n, const double *a, const double *b, double *c) {
     int i, j, k;
@@ -354,7 +323,7 @@ static int core_expm(int n, const double *m, double *e) {
             memcpy(xk, tmp, sizeof(double) * (size_t)(n * n));
         }
     }
-    if (core_solve(n, n, den, num)) return 1; /* num <- D^-1 N */
+    if (cosim_solve(n, n, den, num)) return 1; /* num <- D^-1 N */
     for (k = 0; k < sq; k++) {
         core_matmul(n, num, num, tmp);
         memcpy(num, tmp, sizeof(double) * (size_t)(n * n));

@@ -16,6 +16,7 @@
 #include <string.h>
 
 #include "model_config.h"
+#include "cosim_linalg.h"
 
 #define NZ 9
 #define TRIM_MAX_ITER 60
@@ -49,34 +50,6 @@ static double norm2(const double *r) {
     return sqrt(t);
 }
 
-/* Solve a x = b (n = NZ, row-major a, Gaussian elimination with partial pivoting) in place. */
-static int solve(double *a, double *b) {
-    int i, j, k, piv;
-    double t, best;
-    for (k = 0; k < NZ; k++) {
-        piv = k;
-        best = fabs(a[k * NZ + k]);
-        for (i = k + 1; i < NZ; i++)
-            if (fabs(a[i * NZ + k]) > best) { best = fabs(a[i * NZ + k]); piv = i; }
-        if (!(best > 0.0)) return 1;
-        if (piv != k) {
-            for (j = 0; j < NZ; j++) { t = a[k * NZ + j]; a[k * NZ + j] = a[piv * NZ + j]; a[piv * NZ + j] = t; }
-            t = b[k]; b[k] = b[piv]; b[piv] = t;
-        }
-        for (i = k + 1; i < NZ; i++) {
-            t = a[i * NZ + k] / a[k * NZ + k];
-            for (j = k; j < NZ; j++) a[i * NZ + j] -= t * a[k * NZ + j];
-            b[i] -= t * b[k];
-        }
-    }
-    for (k = NZ - 1; k >= 0; k--) {
-        t = b[k];
-        for (j = k + 1; j < NZ; j++) t -= a[k * NZ + j] * b[j];
-        b[k] = t / a[k * NZ + k];
-    }
-    return 0;
-}
-
 static int within_limits(const double *z) {
     int i;
     for (i = 0; i < 4; i++)
@@ -98,7 +71,7 @@ static int trim_newton(double *z, const double *p) {
             for (i = 0; i < NZ; i++) jac[i * NZ + j] = (rn[i] - r[i]) / trim_dz[j];
         }
         for (i = 0; i < NZ; i++) step[i] = -r[i];
-        if (solve(jac, step)) break;
+        if (cosim_solve(NZ, 1, jac, step)) break;
         ok = 0;
         for (a = 1.0; a > 1e-3; a *= 0.5) {
             for (i = 0; i < NZ; i++) zn[i] = z[i] + a * step[i];
