@@ -21,8 +21,8 @@ For each case (an MTE at a level), in its own folder:
 7. the cost landscape over Kp, TL, the stability boundary, both optima (``landscape.png``);
 8. ``case.json``, written last: the case is finished when it is there (the ``margin`` row in it).
 
-Cases run in separate processes, longest first, so an FMU that crashes its process fails that
-case only. A stopped study keeps its finished cases; ``resume=True`` skips them. At the end every
+Cases run in worker processes (one per core by default), longest first; a case whose FMU
+crashes its worker runs again alone in a fresh process, so that a crash fails that case only. A stopped study keeps its finished cases; ``resume=True`` skips them. At the end every
 case comes back from its folder as a :class:`cosim.cases.CaseRecord` (finished now or in an
 earlier run alike), and the table (``table.csv``, ``table.md``), the figures and
 ``report.md``/``report.html`` are made from those records: the report reads no case file.
@@ -357,8 +357,8 @@ def _sensitivity_runs(out, cases, options):
 def preload(engine="auto"):
     """Import what a case needs, and ready the compiled loop, in this process.
 
-    Every case runs in a process of its own, forked from this one: done here once, before the
-    first fork, each case starts with it (a few seconds of imports and numba's cache a case
+    The cases run in worker processes forked from this one: done here once, before the
+    first fork, every worker starts with it (a few seconds of imports and numba's cache a case
     otherwise spends on its own). The results do not depend on it.
     """
     import importlib
@@ -404,7 +404,7 @@ def _run_cases(todo, out, options, workers, scheduler, progress, done, total, ti
     jobs = [(*case, str(out / case_dir_name(*case)), options, scratch if scheduler is None else None)
             for case in todo]
     seen, stopped = set(), 0
-    runs = run_jobs(_case_process, jobs, workers=workers, scheduler=scheduler, deadline=deadline, fresh=True,
+    runs = run_jobs(_case_process, jobs, workers=workers, scheduler=scheduler, deadline=deadline, isolate=True,
                     sim_timeout_s=sim_timeout_s)
     try:
         for run in runs:
