@@ -22,8 +22,9 @@ For each case (an MTE at a level), in its own folder:
 8. ``case.json``, written last: the case is finished when it is there (the ``margin`` row in it).
 
 Cases run in worker processes (one per core by default), longest first; a case whose FMU
-crashes its worker runs again alone in a fresh process, so that a crash fails that case only. A stopped study keeps its finished cases; ``resume=True`` skips them. At the end every
-case comes back from its folder as a :class:`cosim.cases.CaseRecord` (finished now or in an
+crashes its worker runs again alone in a fresh process, so that a crash fails that case only.
+A stopped study keeps its finished cases; ``resume=True`` skips them. At the end every case
+comes back from its folder as a :class:`cosim.cases.CaseRecord` (finished now or in an
 earlier run alike), and the table (``table.csv``, ``table.md``), the figures and
 ``report.md``/``report.html`` are made from those records: the report reads no case file.
 """
@@ -387,7 +388,7 @@ def preload(engine="auto"):
 
 
 def _run_cases(todo, out, options, workers, scheduler, progress, done, total, timeout_s, sim_timeout_s=None):
-    """Every case in a process of its own (or on the cluster); whether the time limit cut the
+    """Every case in a worker process (or on the cluster); whether the time limit cut the
     study short. Every case that does not finish says why; a case whose FMU hangs past
     ``sim_timeout_s`` (default: the limit of a 120 s manoeuvre's simulation) fails alone."""
     if sim_timeout_s is None:
