@@ -21,12 +21,12 @@ For each case (an MTE at a level), in its own folder:
 7. the cost landscape over Kp, TL, the stability boundary, both optima (``landscape.png``);
 8. ``case.json``, written last: the case is finished when it is there (the ``margin`` row in it).
 
-Cases run in worker processes (one per core by default), longest first; a case whose FMU
-crashes its worker runs again alone in a fresh process, so that a crash fails that case only.
-A stopped study keeps its finished cases; ``resume=True`` skips them. At the end every case
-comes back from its folder as a :class:`cosim.cases.CaseRecord` (finished now or in an
-earlier run alike), and the table (``table.csv``, ``table.md``), the figures and
-``report.md``/``report.html`` are made from those records: the report reads no case file.
+Cases run in worker processes (one per core by default), longest first; a case whose FMU crashes
+its worker runs again alone in a fresh process, so that a crash fails that case only. A stopped
+study keeps its finished cases; ``resume=True`` skips them. At the end every case comes back from
+its folder as a :class:`cosim.cases.CaseRecord` (finished now or in an earlier run alike), and the
+table (``table.csv``, ``table.md``), the figures and ``report.md``/``report.html`` are made from
+those records: the report reads no case file.
 """
 
 from __future__ import annotations
@@ -61,14 +61,13 @@ LEVELS = (1, 2, 3)
 
 @dataclass(frozen=True)
 class StudyOptions:
-    """What every case is fitted with: the pilot's fixed settings (s), the bounds, the splits
-    per parameter and the loop's engine (see :class:`cosim.fit.FitOptions`), the margins
-    the ``margin`` estimate keeps (deg, dB; the thresholds of ``adequate`` in
-    :mod:`cosim.margins` by default), where each case's plant is trimmed (``trim``: top,
-    mean, hover or a speed in knots, see :mod:`cosim.trimchoice`), and the inverse
-    simulation's path (``path_smoothing_s`` > 0: the pilot-like smoothed path,
-    :func:`cosim.ripple.smoothed_path`), and which estimates each case runs (``methods``, see
-    :func:`cosim.cases.parse_methods`)."""
+    """What every case is fitted with: the pilot's fixed settings (s), the bounds, the splits per
+    parameter and the loop's engine (see :class:`cosim.fit.FitOptions`), the margins the ``margin``
+    estimate keeps (deg, dB; the thresholds of ``adequate`` in :mod:`cosim.margins` by default), where
+    each case's plant is trimmed (``trim``: top, mean, hover or a speed in knots, see
+    :mod:`cosim.trimchoice`), and the inverse simulation's path (``path_smoothing_s`` > 0: the
+    pilot-like smoothed path, :func:`cosim.ripple.smoothed_path`), and which estimates each case runs
+    (``methods``, see :func:`cosim.cases.parse_methods`)."""
 
     pilot: PilotSettings = PilotSettings()
     bounds: Bounds = Bounds()
@@ -388,9 +387,9 @@ def preload(engine="auto"):
 
 
 def _run_cases(todo, out, options, workers, scheduler, progress, done, total, timeout_s, sim_timeout_s=None):
-    """Every case in a worker process (or on the cluster); whether the time limit cut the
-    study short. Every case that does not finish says why; a case whose FMU hangs past
-    ``sim_timeout_s`` (default: the limit of a 120 s manoeuvre's simulation) fails alone."""
+    """Every case in a worker process (or on the cluster); whether the time limit cut the study
+    short. A case that does not finish says why; one whose FMU hangs past ``sim_timeout_s``
+    (default: the limit of a 120 s manoeuvre's simulation) fails alone."""
     if sim_timeout_s is None:
         from cosim.watchdog import default_sim_timeout
 
