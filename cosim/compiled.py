@@ -30,7 +30,7 @@ from numba import types
 from numba.extending import overload
 
 from cosim.errors import CosimError
-from cosim.pilot import PrecisionPilot
+from cosim.pilot import loop_coefficients
 from cosim.protocol import RUNAWAY_RAD, FMUError, LoopRun, bad_output
 
 __all__ = ["can_compile", "CompiledLoop", "ENGINES", "loop_kind", "preload", "pilot_step", "fmi_transfer", "fmi_step"]
@@ -265,6 +265,11 @@ class CompiledLoop:
         self._in_scale = plant.sign / plant.input_factor
         self._out_scale = plant.output_factor
         self._drive_setters = None
+        # what every run passes that does not change: the arrays' addresses (they live as long
+        # as this object) and the FMI 3 flags
+        self._addresses = (self._vr_in.ctypes.data, self._vr_out.ctypes.data, self._vin.ctypes.data,
+                           self._vout.ctypes.data)
+        self._fmi3 = None if plant.fmi_major == 2 else (self._flags, self._flags.ctypes.data, self._last.ctypes.data)
 
     def _drive_calls(self):
         """The Float64 (FMI 2 Real) and Float32 setters for driven inputs, made once: a new
@@ -359,25 +364,21 @@ class CompiledLoop:
             When an FMU call fails (the plant is told, so its next reset starts afresh), the
             output is NaN, infinite or runs away, or the FMU asks to terminate.
         """
-        pilot = PrecisionPilot(Kp, TL_s, TI_s, tau_s=tau_s, TN_s=TN_s, step_s=step_s)
-        c = pilot.coefficients
+        a, b_old, b_new, m = loop_coefficients(Kp, TL_s, TI_s, tau_s=tau_s, TN_s=TN_s, step_s=step_s)
         r = np.ascontiguousarray(r_rad, dtype=float)
         y = np.zeros(r.size)
         u = np.zeros(r.size)
         comp = self.plant.fmu.component
         comp = comp.value if hasattr(comp, "value") else comp
-        fmi3 = None if self.plant.fmi_major == 2 else (self._flags, self._flags.ctypes.data, self._last.ctypes.data)
         t = np.ascontiguousarray(time_s, dtype=float)
         drives = self._drives(t)
         # a plant run about its trim (cosim.operating) says so; others run about zero
         in_base, out_base = getattr(self.plant, "operating_point", (0.0, 0.0))
-        code, k, status = _loop(self._set, self._step, self._get, comp,
-                                self._vr_in.ctypes.data, self._vr_out.ctypes.data,
-                                self._vin.ctypes.data, self._vout.ctypes.data, self._vin, self._vout,
+        code, k, status = _loop(self._set, self._step, self._get, comp, *self._addresses, self._vin, self._vout,
                                 self._vin.size, self._off_in, self._vout.size, self._off_out, t, r,
-                                float(step_s), np.array(c["a"]), np.array(c["b_old"]), np.array(c["b_new"]),
-                                int(c["m"]), float(self._in_scale), float(self._out_scale), y, u, fmi3, drives,
-                                self._board if board is None else board, float(in_base), float(out_base))
+                                float(step_s), a, b_old, b_new, int(m), float(self._in_scale), float(self._out_scale),
+                                y, u, self._fmi3, drives, self._board if board is None else board, float(in_base),
+                                float(out_base))
         if code in _CALLS:
             self.plant.mark_failed(status)
             label = _STATUS.get(status, f"status {status}")

@@ -75,6 +75,7 @@ __all__ = [
     "zoh_delay_coefficients",
     "lead_lag_coefficients",
     "delay_taps",
+    "loop_coefficients",
 ]
 
 
@@ -136,16 +137,21 @@ def _phi_gamma(A, B, t):
     ``x = (a - c) t`` (exact also for ``TI = TN``), and ``Gamma = A^-1 (Phi - I) B``. A fit
     builds a pilot for every simulation, and this is twenty times cheaper than ``expm``.
     """
-    a, b, c = A[0, 0], A[0, 1], A[1, 1]
+    ea, bd, ec, g1, g2 = _phi_gamma_of(float(A[0, 0]), float(A[0, 1]), float(A[1, 1]), float(B[0, 0]),
+                                       float(B[1, 0]), t)
+    return np.array([[ea, bd], [0.0, ec]]), np.array([[g1], [g2]])
+
+
+def _phi_gamma_of(a, b, c, b1, b2, t):
+    """:func:`_phi_gamma` on plain floats: ``A = [[a, b], [0, c]]``, ``B = [[b1], [b2]]``;
+    returns ``(Phi[0,0], Phi[0,1], Phi[1,1], Gamma[0], Gamma[1])``."""
     ea, ec = math.exp(a * t), math.exp(c * t)
     x = (a - c) * t
     d = t * ec * (math.expm1(x) / x if x != 0.0 else 1.0)
-    phi = np.array([[ea, b * d], [0.0, ec]])
     em_a, em_c = math.expm1(a * t), math.expm1(c * t)
-    b1, b2 = B[0, 0], B[1, 0]
     g2 = b2 * em_c / c
     g1 = b1 * em_a / a + (b * b2 / a) * (d - em_c / c)
-    return phi, np.array([[g1], [g2]])
+    return ea, b * d, ec, g1, g2
 
 
 def zoh_delay_coefficients(Kp, TL_s, TI_s, tau_s, TN_s, step_s):
@@ -158,11 +164,15 @@ def zoh_delay_coefficients(Kp, TL_s, TI_s, tau_s, TN_s, step_s):
     m, f = delay_taps(tau_s, step_s)
     if TN_s == 0.0:
         return lead_lag_coefficients(Kp, TL_s, TI_s, f, step_s) + (m, f)
-    A, B, C = rational_part_ss(Kp, TL_s, TI_s, TN_s)
-    Ad, _ = _phi_gamma(A, B, step_s)
-    _, gamma_first = _phi_gamma(A, B, f * step_s)
-    phi_rest, gamma_rest = _phi_gamma(A, B, (1.0 - f) * step_s)
-    return Ad, phi_rest @ gamma_first, gamma_rest, C, m, f
+    # rational_part_ss's A and B as floats (the same operations), for the closed form
+    r = TL_s / TI_s
+    a, b, c, b1, b2 = -1.0 / TN_s, Kp * (1.0 - r) / TN_s, -1.0 / TI_s, Kp * r / TN_s, 1.0 / TI_s
+    ea, bd, ec, _, _ = _phi_gamma_of(a, b, c, b1, b2, step_s)
+    _, _, _, g1, g2 = _phi_gamma_of(a, b, c, b1, b2, f * step_s)
+    ra, rbd, rc, rg1, rg2 = _phi_gamma_of(a, b, c, b1, b2, (1.0 - f) * step_s)
+    Ad = np.array([[ea, bd], [0.0, ec]])
+    B_old = np.array([[ra, rbd], [0.0, rc]]) @ np.array([[g1], [g2]])
+    return Ad, B_old, np.array([[rg1], [rg2]]), np.array([[1.0, 0.0]]), m, f
 
 
 def lead_lag_coefficients(Kp, TL_s, TI_s, f, step_s):
@@ -196,6 +206,29 @@ def delay_taps(tau_s, step_s):
     return m, f
 
 
+def loop_coefficients(Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.TN_s, step_s=_PILOT.step_s):
+    """The pilot's discrete coefficients as a compiled loop takes them: ``(a, b_old, b_new, m)``,
+    ``a`` the 2 x 2 ``Ad`` row-major, ``b_old`` and ``b_new`` of length 2 (float arrays), ``m``
+    the whole-sample delay taps (:func:`zoh_delay_coefficients`), each parameter first held to
+    its physically meaningful range (:func:`cosim.settings.check_limit`).
+
+    The same numbers as :attr:`PrecisionPilot.coefficients`, without making the block: a fit
+    flies tens of thousands of pilots, and this is half the cost of building one.
+
+    Raises
+    ------
+    cosim.errors.CosimError
+        For a value outside its range, in the words of :class:`PrecisionPilot`.
+    """
+    # the physically meaningful ranges that the fit's bounds are held to, in the same words
+    for limit, name, value in (("Kp", "Kp", Kp), ("TL", "TL_s", TL_s), ("TI", "TI_s", TI_s),
+                               ("tau_s", "tau_s", tau_s), ("TN_s", "TN_s", TN_s), ("step_s", "step_s", step_s)):
+        check_limit(limit, value, f"pilot parameter {name}")
+    Ad, B_old, B_new, _, m, _ = zoh_delay_coefficients(float(Kp), float(TL_s), float(TI_s), float(tau_s),
+                                                       float(TN_s), float(step_s))
+    return Ad.ravel(), B_old.ravel(), B_new.ravel(), m
+
+
 class PrecisionPilot:
     """Discrete precision pilot: ``step(error) -> output`` once per communication step.
 
@@ -220,20 +253,12 @@ class PrecisionPilot:
     """
 
     def __init__(self, Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.TN_s, step_s=_PILOT.step_s):
-        # the physically meaningful ranges that the fit's bounds are held to, in the same words
-        for limit, name, value in (("Kp", "Kp", Kp), ("TL", "TL_s", TL_s), ("TI", "TI_s", TI_s),
-                                   ("tau_s", "tau_s", tau_s), ("TN_s", "TN_s", TN_s), ("step_s", "step_s", step_s)):
-            check_limit(limit, value, f"pilot parameter {name}")
+        a, b_old, b_new, m = loop_coefficients(Kp, TL_s, TI_s, tau_s, TN_s, step_s)
         self.Kp, self.TL_s, self.TI_s = float(Kp), float(TL_s), float(TI_s)
         self.tau_s, self.TN_s, self.step_s = float(tau_s), float(TN_s), float(step_s)
-        Ad, B_old, B_new, C, m, f = zoh_delay_coefficients(
-            self.Kp, self.TL_s, self.TI_s, self.tau_s, self.TN_s, self.step_s
-        )
         # plain floats: the block is stepped thousands of times per simulation
-        self._a = [float(v) for v in Ad.ravel()]
-        self._b_old = [float(v) for v in B_old.ravel()]
-        self._b_new = [float(v) for v in B_new.ravel()]
-        self._m, self._f = m, f
+        self._a, self._b_old, self._b_new = a.tolist(), b_old.tolist(), b_new.tolist()
+        self._m = m
         self._n = m + 2
         self.reset()
 
