@@ -392,3 +392,33 @@ def write_report(out_dir, table, records, figures, options, incomplete=False, se
     return out / "report.md", out / "report.html"
 
 
+
+
+def draw_figures(out_dir, table, records, workers=1):
+    """Every figure of the study folder: :func:`study_figures` and, per MTE,
+    :func:`cosim.fly_study.figures`, as jobs on ``workers`` processes (1: here, one after the
+    other); the names written, in that order.
+
+    Drawing is most of the time the study spends after its last case; the figures are
+    independent of each other, so they are drawn at once on every core.
+    """
+    from cosim.errors import CosimError
+    from cosim.executor import OK, run_jobs
+
+    jobs = [(None,)] + [(mte,) for mte in dict.fromkeys(r.mte for r in records)]
+    names = {}
+    for run in run_jobs(_figure_job, jobs, common=(str(out_dir), table, list(records)), workers=workers):
+        if run.status != OK:
+            raise CosimError(f"drawing the study's figures failed: its process {run.status} ({run.reason})")
+        names[run.index] = run.value
+    return [name for index in sorted(names) for name in names[index]]
+
+
+def _figure_job(out_dir, table, records, mte):
+    """One job of :func:`draw_figures`: the study's own figures (``mte`` None) or one MTE's
+    flights on the nonlinear aircraft."""
+    if mte is None:
+        return study_figures(out_dir, table, records)
+    from cosim.fly_study import figures
+
+    return figures(out_dir, [r for r in records if r.mte == mte])

@@ -335,7 +335,8 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
             by_choice[trim_label(opts.trim)] = [sub.get((r.mte, r.level), r) for r in records]
             collect_table(by_choice[trim_label(opts.trim)]).to_csv(folder / "table.csv", index=False, float_format="%.6g")
         sensitivity = sensitivity_table(by_choice)
-    write_outputs(out, table, records, options, incomplete=incomplete, sensitivity=sensitivity)
+    write_outputs(out, table, records, options, incomplete=incomplete, sensitivity=sensitivity,
+                  workers=1 if scheduler is not None else max(1, int(workers)))
     table.attrs["incomplete"] = incomplete
     return table
 
@@ -430,10 +431,11 @@ def _run_cases(todo, out, options, workers, scheduler, progress, done, total, ti
     return stopped + len(todo) - len(seen) > 0
 
 
-def write_outputs(out_dir, table, records, options, incomplete=False, sensitivity=None):
-    """table.csv, table.md, figures and the report, from the table and the case records
-    (:class:`cosim.cases.CaseRecord`, in study order); with a ``sensitivity`` table
-    (:func:`cosim.cases.sensitivity_table`) also sensitivity.csv and sensitivity.md."""
+def write_outputs(out_dir, table, records, options, incomplete=False, sensitivity=None, workers=1):
+    """table.csv, table.md, figures (drawn on ``workers`` processes) and the report, from the
+    table and the case records (:class:`cosim.cases.CaseRecord`, in study order); with a
+    ``sensitivity`` table (:func:`cosim.cases.sensitivity_table`) also sensitivity.csv and
+    sensitivity.md."""
     from cosim import report
 
     out = Path(out_dir)
@@ -444,7 +446,5 @@ def write_outputs(out_dir, table, records, options, incomplete=False, sensitivit
     if sensitivity is not None:
         sensitivity.to_csv(out / "sensitivity.csv", index=False, float_format="%.6g")
         atomic_write_text(out / "sensitivity.md", report.sensitivity_markdown(sensitivity) + "\n")
-    from cosim import fly_study
-
-    figures = report.study_figures(out, table, records) + fly_study.figures(out, records)
+    figures = report.draw_figures(out, table, records, workers)
     report.write_report(out, table, records, figures, asdict(options), incomplete=incomplete, sensitivity=sensitivity)
