@@ -304,6 +304,24 @@ def test_the_report_is_made_from_records_alone(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(figures + ["report.md", "report.html"])
 
 
+@pytest.mark.slow
+def test_the_figures_drawn_on_two_processes_are_those_drawn_here(study):
+    """draw_figures on two workers writes the same files, in the same order, as one after the
+    other in this process: the jobs split the work, not the content."""
+    from cosim import report
+    from cosim.cases import collect_table, load_cases
+
+    out, _ = study
+    records = load_cases(out, [(m, lv) for m in MTES for lv in (1, 2, 3)])
+    table = collect_table(records)
+    here = report.draw_figures(out, table, records, workers=1)
+    drawn_here = {name: (out / name).read_bytes() for name in here}
+    assert here[:5] == [f"commands_{m}.png" for m in MTES] + ["parameters.png"]
+    assert here[5:] == [f"fly_{m}.png" for m in MTES]
+    assert report.draw_figures(out, table, records, workers=2) == here
+    assert {name: (out / name).read_bytes() for name in here} == drawn_here
+
+
 def test_a_case_loads_back_as_its_record(tmp_path):
     from cosim.cases import load_cases
 
