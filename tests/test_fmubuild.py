@@ -8,6 +8,7 @@ import json
 import shutil
 import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -117,9 +118,15 @@ def test_build_produces_the_contract_files(built):
         assert float(var["num[4]"].start) == -0.5254 and float(var["den[3]"].start) == 0.156
     with zipfile.ZipFile(built["heli_pitch.fmu"]) as zf:
         names = set(zf.namelist())
+        xml = ElementTree.fromstring(zf.read("modelDescription.xml"))
+        build = ElementTree.fromstring(zf.read("sources/buildDescription.xml"))
     assert "binaries/linux64/heli_pitch.so" in names
-    assert {"sources/buildDescription.xml", "sources/fmi2_cs.c", "sources/heli_pitch_ode.c",
+    assert {"sources/buildDescription.xml", "sources/fmi2_cs.c", "sources/model_ode.c", "sources/model_data.c",
             "sources/modelica/HeliPitch.mo", "sources/modelica/HeliPlants.mo"} <= names
+    # every translation unit is listed, for a rebuild from the sources (fmpy compile)
+    c_files = ["fmi2_cs.c", "model_ode.c", "model_data.c"]
+    assert [f.get("name") for f in xml.iter("File")] == c_files
+    assert [f.get("name") for f in build.iter("SourceFile")] == c_files
 
 
 @pytest.mark.parametrize("name", ["heli_pitch.fmu", "heli_pitch_ref.fmu"])

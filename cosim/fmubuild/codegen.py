@@ -211,14 +211,32 @@ def has_affine_output(model: OdeModel) -> bool:
     return not ca.depends_on(ca.jacobian(y, xu), xu)
 
 
-def generate_c(model: OdeModel, prefix: str, out_dir: str | Path) -> Path:
+#: Put before CasADi's code by :func:`generate_c` with ``internal=True``: its functions are then
+#: hidden in the shared library (GCC and Clang visibility; a DLL exports nothing undeclared).
+INTERNAL_PREAMBLE = """\
+/* cosim.fmubuild: these functions are internal to the FMU's shared library. Every native FMU
+ * names them alike (so that their object is the same for every model of one structure); hidden,
+ * they neither clash with nor bind to another FMU's in one process. */
+#if defined(_WIN32) || defined(__CYGWIN__)
+#define CASADI_SYMBOL_EXPORT
+#elif defined(__GNUC__)
+#define CASADI_SYMBOL_EXPORT __attribute__ ((visibility ("hidden")))
+#endif
+"""
+
+
+def generate_c(model: OdeModel, prefix: str, out_dir: str | Path, internal: bool = False) -> Path:
     """Write ``<prefix>_ode.c`` and ``.h`` (CasADi code generation) into ``out_dir``.
 
-    The function is renamed ``<prefix>_ode`` so that several FMUs can live in one process;
+    The function is renamed ``<prefix>_ode``;
     ``<prefix>_ode_jac(x, u, p) -> J`` (dense d(dx)/dx, column-major) sizes the RK4 substep;
     ``<prefix>_ode_lin(x, u, p) -> (A, B)`` (dense d(dx)/dx and d(dx)/du, column-major) gives
     the matrices of the exact step of a linear time-invariant model, and
     ``<prefix>_ode_ylin(x, u, p) -> (C, D)`` (dense dy/dx, dy/du) those of an affine output.
+    Several FMUs live in one process either by a prefix of their own, or with ``internal``:
+    the functions are not exported from the shared library (:data:`INTERNAL_PREAMBLE`), so the
+    same names in several FMUs are safe. The C text depends only on the model's equations and
+    ``prefix``, not on parameter values (they are the ``p`` argument).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -241,4 +259,7 @@ def generate_c(model: OdeModel, prefix: str, out_dir: str | Path) -> Path:
                        f.name_in(), ["C", "D"])
     gen.add(ylin)
     gen.generate(str(out_dir) + "/")
-    return out_dir / f"{prefix}_ode.c"
+    c_file = out_dir / f"{prefix}_ode.c"
+    if internal:
+        c_file.write_text(INTERNAL_PREAMBLE + c_file.read_text())
+    return c_file
