@@ -1,10 +1,13 @@
 """The C compiler step of every FMU this package builds, with a cache of compiled objects.
 
 A study builds one plant FMU per case, each in a process of its own, and most of a build's
-time is gcc's: the CasADi-generated ``<ident>_ode.c`` is the same for every plant of one
-axis and order (its coefficients are FMU parameters, not literals), so its object is the
-same too. Each translation unit is therefore compiled on its own (``gcc -c``, the flags of a
-one-step build) and its object kept in a content-addressed cache, like ``ccache``: the key
+time is gcc's. A native plant FMU has three translation units (:mod:`cosim.fmubuild.native`):
+the FMI wrapper and the CasADi-generated ``model_ode.c`` are the same for every plant of one
+order, whatever its axis and coefficients (those are FMU parameters, not literals, and every
+FMU names its generated functions alike), and only the small ``model_data.c`` (GUID, start
+values) is the plant's own. Each translation unit is therefore compiled on its own (``gcc
+-c``, the flags of a one-step build) and its object kept in a content-addressed cache, like
+``ccache``, so that after the first plant of an order only ``model_data.c`` compiles: the key
 is the SHA-256 of the compiler (its path and ``--version``), the flags, the file name and
 the *preprocessed* source (``gcc -E -P``, so every header, system ones too, and every macro
 is part of it). The objects are then linked into the shared library. A hit gives the object
@@ -90,7 +93,7 @@ def build_shared(sources: list[Path], include: Path, out: Path) -> None:
                     shutil.copyfile(key, obj)
                     continue
             todo.append((compile_cmd, src.parent, obj, key))
-        # the misses compile at once (a build has two translation units)
+        # the misses compile at once (a build has two or three translation units)
         procs = [(subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
                   obj, key) for cmd, cwd, obj, key in todo]
         failed = None

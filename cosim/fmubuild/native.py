@@ -5,6 +5,15 @@ FMU carries its C sources, the FMI headers and ``sources/buildDescription.xml`` 
 ``SourceFiles`` list of FMI 2.0) so that ``fmpy compile`` rebuilds the binary, and the Modelica
 sources it was built from under ``sources/modelica/``.
 
+Three translation units: the generic wrapper ``fmi<v>_cs.c`` (with ``wrapper/cosim_core.h``
+and the generated ``model_config.h``: sizes and doStep method), the CasADi-generated
+``model_ode.c`` and ``model_data.c``, which alone holds the model's own values: its GUID,
+identifier and start values (the plant's coefficients are parameters). The first two are the
+same for every model of one structure, so that their objects are shared through the object
+cache (:mod:`cosim.fmubuild.compiler`) by every plant of one order a study builds. Their
+functions and data are hidden in the shared library, which exports the FMI functions only,
+so FMUs that name them alike live in one process.
+
 doStep integrates a linear time-invariant model (decided symbolically at build time,
 :func:`cosim.fmubuild.codegen.is_lti`) exactly for the input held over the step,
 ``x+ = Phi(h) x + Gamma(h) u`` from the matrix exponential (method ``"exact-zoh"``), and any
