@@ -5,6 +5,7 @@ every object but their own data's (cosim/fmubuild/native.py)."""
 import ctypes
 import json
 import os
+import re
 import shutil
 import zipfile
 
@@ -86,7 +87,9 @@ def test_plants_of_one_structure_compile_only_their_own_data(tmp_path, monkeypat
     third, md3 = _build(tmp_path, "c", _roll(2.0))
     assert compiles() == ["model_data.c"]
     assert len(list(cache.iterdir())) == 5
-    assert len({md1, md2, md3}) == 3 and len({first, second, third}) == 3  # GUIDs and start values differ
+    # the GUID hashes model_data.c too: each plant has its own, and its binary its own values
+    assert len({re.search(rb'guid="([^"]+)"', md).group(1) for md in (md1, md2, md3)}) == 3
+    assert len({first, second, third}) == 3
     plant = _roll()
     plant["den"] = plant["den"] + [0.5]  # one order up: a structure of its own
     _build(tmp_path, "d", plant)

@@ -268,7 +268,8 @@ def build_native_fmu(mo_file: str | Path, model_name: str, out: str | Path, fmi_
         (src / "model_config.h").write_text(model_config_h(model, ODE_PREFIX, method=method))
         c_files = [wrapper, f"{ODE_PREFIX}_ode.c", MODEL_DATA_C]
         digest = hashlib.sha256()
-        for f in [wrapper, f"{ODE_PREFIX}_ode.c", f"{ODE_PREFIX}_ode.h", "model_config.h", *WRAPPER_HEADERS]:
+        for f in [wrapper, f"{ODE_PREFIX}_ode.c", f"{ODE_PREFIX}_ode.h", "model_config.h", *WRAPPER_HEADERS,
+                  *_HEADERS[fmi_version]]:
             digest.update((src / f).read_bytes())
         # model_data.c holds the GUID itself: hashed with the GUID left empty
         digest.update(model_data_c(model, ident, "").encode())
