@@ -7,6 +7,8 @@ import json
 import os
 import re
 import shutil
+import subprocess
+import sys
 import zipfile
 
 import numpy as np
@@ -16,7 +18,7 @@ import pytest
 from cosim.errors import CosimError
 from cosim.fmubuild import build_all
 from cosim.fmubuild.compiler import build_shared, cache_dir
-from tests.test_fmubuild import PITCH
+from tests.test_fmubuild import PITCH, ROOT, simulate
 
 pytestmark = pytest.mark.cbuild
 
@@ -48,7 +50,9 @@ def compiles(tmp_path, monkeypatch):
     cc = tmp_path / "bin" / "cc-logged"
     cc.parent.mkdir()
     gcc = shutil.which(os.environ.get("CC", "gcc"))
-    cc.write_text(f'#!/bin/sh\necho "$*" >> {log}\nexec {gcc} "$@"\n')
+    # CC_SLEEP_S: a slow compiler (builds that overlap)
+    cc.write_text(f'#!/bin/sh\necho "$*" >> {log}\n'
+                  f'if [ "$1" = -c ]; then sleep "${{CC_SLEEP_S:-0}}"; fi\nexec {gcc} "$@"\n')
     cc.chmod(0o755)
     monkeypatch.setenv("CC", str(cc))
 
@@ -96,11 +100,30 @@ def test_plants_of_one_structure_compile_only_their_own_data(tmp_path, monkeypat
     assert compiles() == ["fmi2_cs.c", "model_data.c", "model_ode.c"]
 
 
+def test_builds_at_once_compile_each_shared_object_once(tmp_path, monkeypatch, compiles):
+    # the case processes of a study start together: while one compiles an object another
+    # needs too, the other waits for it (and takes it from the cache) instead of compiling it
+    monkeypatch.setenv("COSIM_OBJECT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC_SLEEP_S", "1.5")
+    monkeypatch.setenv("PYTHONPATH", str(ROOT))
+    code = ("import sys; from cosim.fmubuild import build_all; d = sys.argv[1]; "
+            "build_all(plants_dir=d + '/plants', out_dir=d, modelica_dir=d + '/modelica', fmi_versions=('2',),"
+            " reference=False)")
+    procs = []
+    for name, plant in (("a", json.loads(PITCH.read_text())), ("b", _roll())):
+        (tmp_path / name / "plants").mkdir(parents=True)
+        (tmp_path / name / "plants" / f"{plant['axis']}.json").write_text(json.dumps(plant))
+        procs.append(subprocess.Popen([sys.executable, "-c", code, str(tmp_path / name)]))
+    assert [p.wait(timeout=120) for p in procs] == [0, 0]
+    assert compiles() == ["fmi2_cs.c", "model_data.c", "model_data.c", "model_ode.c"]
+    _, _, y_a = simulate(tmp_path / "a" / "heli_pitch.fmu")
+    _, _, y_b = simulate(tmp_path / "b" / "heli_roll.fmu", output="phi")
+    np.testing.assert_array_equal(y_b, -y_a)  # the roll plant is the pitch plant of the other sign
+
+
 def test_fmus_naming_their_internals_alike_stay_apart_in_one_process(tmp_path, monkeypatch):
     # every native FMU has model_ode, model_guid, model_p_start...: hidden in the shared
     # library, so one FMU loaded with global symbols cannot bind another's (GUID or plant)
-    from tests.test_fmubuild import simulate
-
     monkeypatch.setenv("COSIM_OBJECT_CACHE", str(tmp_path / "cache"))
     _build(tmp_path, "a", _roll())
     _build(tmp_path, "b", _roll(2.0))

@@ -17,11 +17,14 @@ as one built from scratch.
 The cache lives in ``$COSIM_OBJECT_CACHE`` if set (``off``: no cache), else
 ``$XDG_CACHE_HOME/cosim/objects`` (``~/.cache/cosim/objects``), as pymoca keeps its parse
 cache in ``~/.cache/pymoca``. Entries are written atomically (several case processes may
-build at once); a folder that cannot be written just means no cache.
+build at once), and a process that misses an object another one is compiling waits for it
+(a lock file per entry) rather than compiling it too; a folder that cannot be written just
+means no cache.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import shutil
@@ -31,6 +34,11 @@ from functools import lru_cache
 from pathlib import Path
 
 from cosim.errors import CosimError
+
+try:
+    import fcntl
+except ImportError:  # Windows: no lock, each process compiles its own misses
+    fcntl = None
 
 #: Compile flags of every translation unit (and of the link).
 CFLAGS = ("-fPIC", "-O2", "-std=c99", "-Wall")
@@ -93,19 +101,67 @@ def build_shared(sources: list[Path], include: Path, out: Path) -> None:
                     shutil.copyfile(key, obj)
                     continue
             todo.append((compile_cmd, src.parent, obj, key))
-        # the misses compile at once (a build has two or three translation units)
-        procs = [(subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
-                  obj, key) for cmd, cwd, obj, key in todo]
-        failed = None
-        for proc, obj, key in procs:
-            _, err = proc.communicate()
-            if proc.returncode != 0:
-                failed = failed or (err.strip().splitlines() or ["(no output)"])[0]
-            elif key is not None:
-                _store(obj, key)
-        if failed:
-            raise CosimError(f"gcc failed building {out.name}: {failed}")
+        with contextlib.ExitStack() as held:
+            for key in sorted(k for *_, k in todo if k is not None):  # one order: no deadlock
+                held.enter_context(_compiling(key))
+            # another process may have compiled it while this one waited for the lock
+            todo = [t for t in todo if not (t[3] is not None and _take(t[3], t[2]))]
+            _compile(todo, out.name)
         _run([cc_path, "-shared", *CFLAGS, *map(str, objects), "-o", str(out), "-lm"], tmp, out.name)
+
+
+def _take(key: Path, obj: Path) -> bool:
+    """Copy the cached object ``key`` to ``obj`` if it is there."""
+    try:
+        shutil.copyfile(key, obj)
+    except FileNotFoundError:
+        return False
+    return True
+
+
+def _compile(todo, what: str) -> None:
+    """Run the compile commands at once (a build has two or three translation units) and
+    store each object in the cache."""
+    procs = [(subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
+              obj, key) for cmd, cwd, obj, key in todo]
+    failed = None
+    for proc, obj, key in procs:
+        _, err = proc.communicate()
+        if proc.returncode != 0:
+            failed = failed or (err.strip().splitlines() or ["(no output)"])[0]
+        elif key is not None:
+            _store(obj, key)
+    if failed:
+        raise CosimError(f"gcc failed building {what}: {failed}")
+
+
+@contextlib.contextmanager
+def _compiling(key: Path):
+    """Hold ``<key>.lock`` while this process compiles the object of ``key``: the case
+    processes of a study start together and often need the same objects first, and one of
+    them compiling while the others wait is faster on few cores than each compiling its own.
+    Advisory only (the entries are written atomically either way): without ``fcntl`` or a
+    writable cache folder there is no lock. The lock file is removed once the object is
+    stored, so a later holder of a stale lock file finds the object there."""
+    if fcntl is None:
+        yield
+        return
+    lock = key.with_suffix(".lock")
+    try:
+        key.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            pass
+        os.close(fd)
 
 
 def _store(obj: Path, key: Path) -> None:
