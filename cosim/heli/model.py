@@ -28,6 +28,16 @@ from cosim.heli.powerplant import Engine
 from cosim.heli.rotor import MainRotor, TailRotor
 
 
+_F64 = np.dtype(np.float64)
+
+
+def _floats(a, n):
+    """The first n entries of ``a`` as Python floats: ``float(a[i])`` (``tolist`` gives the
+    same doubles for a float64 array, at less cost)."""
+    if type(a) is np.ndarray and a.dtype is _F64:
+        return a[:n].tolist()
+    return list(map(float, a[:n]))
+
 
 @dataclass
 class Loads:
@@ -117,16 +127,14 @@ class Helicopter:
 
     # ------------------------------------------------------------------ loads
     def _loads(self, x, ctrl):
-        S = ops.scalar
         if ops.traced:
-            u, v, w, p, q, r = (S(x[i]) for i in range(6))
-            om = S(x[9])
-            t0, t1s, t1c, t0tr = (S(ctrl[i]) for i in range(4))
-        else:  # the same floats, unpacked at once
-            u, v, w, p, q, r, _, _, _, om = map(float, x[:10])
-            if om <= 1.0:
-                raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
-            t0, t1s, t1c, t0tr = map(float, ctrl[:4])
+            return self._loads_at(*(x[i] for i in range(6)), x[9], *(ctrl[i] for i in range(4)))
+        u, v, w, p, q, r, _, _, _, om = _floats(x, 10)
+        if om <= 1.0:
+            raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
+        return self._loads_at(u, v, w, p, q, r, om, *_floats(ctrl, 4))
+
+    def _loads_at(self, u, v, w, p, q, r, om, t0, t1s, t1c, t0tr):
         rho = self.rho
         mg = self.mr_geom
         R = mg.radius_m
@@ -141,7 +149,10 @@ class Helicopter:
         ps = cs * p + ss * r if self._yaw_rate_on_shaft else p
         qs = q
         vxy = ops.hypot(us, vs)
-        cw, sw = ops.where(vxy > 1e-9, lambda: (us / vxy, vs / vxy), lambda: (1.0, 0.0))
+        if ops.traced:
+            cw, sw = ops.where(vxy > 1e-9, lambda: (us / vxy, vs / vxy), lambda: (1.0, 0.0))
+        else:  # the same branch without closures
+            cw, sw = (us / vxy, vs / vxy) if vxy > 1e-9 else (1.0, 0.0)
         mu, mu_z = vxy / OR, ws / OR
         phw, qhw = cw * ps + sw * qs, -sw * ps + cw * qs
         th1c_hw = t1c * cw - t1s * sw
@@ -177,24 +188,30 @@ class Helicopter:
         Y += T_T
         L += -zt * T_T
         N += xt * T_T
-        # ---- airframe
-        for part in (self.fuselage.loads(u, v, w, rho), self.tailplane.loads(u, v, w, p, q, r, rho),
-                     self.fin.loads(u, v, w, p, q, r, rho)):
-            X += part[0]; Y += part[1]; Z += part[2]
-            L += part[3]; M += part[4]; N += part[5]
+        # ---- airframe, added part by part in this order
+        X0, Y0, Z0, L0, M0, N0 = self.fuselage.loads(u, v, w, rho)
+        X1, Y1, Z1, L1, M1, N1 = self.tailplane.loads(u, v, w, p, q, r, rho)
+        X2, Y2, Z2, L2, M2, N2 = self.fin.loads(u, v, w, p, q, r, rho)
+        X = X + X0 + X1 + X2
+        Y = Y + Y0 + Y1 + Y2
+        Z = Z + Z0 + Z1 + Z2
+        L = L + L0 + L1 + L2
+        M = M + M0 + M1 + M2
+        N = N + N0 + N1 + N2
         return (X, Y, Z, L, M, N, Q_R, Q_T, f0 * ct, T_T, b0, b1c, b1s, lam0, mu, bt0)
 
     # ------------------------------------------------------------------ public
     def f(self, x, u):
         """State derivative (11,) for state x (11,) and controls u (4,), see the module docstring."""
-        X, Y, Z, L, M, N, Q_R, Q_T = self._loads(x, u)[:8]
-        S = ops.scalar
         if ops.traced:
-            uu, v, w, p, q, r = (S(x[i]) for i in range(6))
-            phi, th = S(x[6]), S(x[7])
-            om, qe = S(x[9]), S(x[10])
-        else:
-            uu, v, w, p, q, r, phi, th, _, om, qe = map(float, x[:11])
+            X, Y, Z, L, M, N, Q_R, Q_T = self._loads(x, u)[:8]
+            uu, v, w, p, q, r, phi, th = (x[i] for i in range(8))
+            om, qe = x[9], x[10]
+        else:  # the state unpacked once, for the loads and the rigid body
+            uu, v, w, p, q, r, phi, th, _, om, qe = _floats(x, 11)
+            if om <= 1.0:
+                raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
+            X, Y, Z, L, M, N, Q_R, Q_T = self._loads_at(uu, v, w, p, q, r, om, *_floats(u, 4))[:8]
         m, g = self.mass_kg, self.g
         sph, cph = ops.sin(phi), ops.cos(phi)
         sth, cth = ops.sin(th), ops.cos(th)

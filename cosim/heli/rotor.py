@@ -90,93 +90,8 @@ from cosim.heli import solvers
 from cosim.heli.ops import ops
 # the vortex-ring axial curve and blend (cosim/heli/vrs.py); the constants are read as rotor's too
 from cosim.heli.vrs import VRS_K, VRS_M_FULL, VRS_M_OFF, VRS_X_FULL, VRS_X_ON, VRS_X_WM  # noqa: F401
-from cosim.heli.vrs import axial as _axial, glauert as _glauert, smoothstep as _smoothstep
-
-def _vrs_weight(X, M):
-    """Weight of the vortex-ring treatment: 0 outside X > VRS_X_ON, M < VRS_M_OFF."""
-    wx = _smoothstep((X - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON))
-    if not ops.traced:
-        return 0.0 if wx == 0.0 else wx * (1.0 - _smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL)))
-    return ops.where(wx == 0.0, lambda: 0.0, lambda: wx * (
-        1.0 - _smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL))))
-
-
-def inflow(ct, mu, mu_z):
-    """Uniform induced inflow nu (before kappa) for thrust ct at edgewise mu and axial mu_z
-    (mu_z > 0 against the induced flow, i.e. descent): a smooth, single-valued function.
-
-    Outside the vortex-ring region this is Glauert's momentum root
-    nu = C_T / (2 sqrt(mu^2 + (nu - mu_z)^2)); inside, it is blended with the empirical
-    curve (see ``_vrs_inflow``)."""
-    if ops.traced:
-        return ops.call("inflow", _inflow, ct, mu, mu_z)
-    return _inflow(ct, mu, mu_z)
-
-
-def _inflow(ct, mu, mu_z):
-    w_ = ops.where
-    s = w_(ct >= 0.0, lambda: 1.0, lambda: -1.0)
-    nh = ops.sqrt(0.5 * ops.fabs(ct))
-
-    def small():
-        v2 = mu * mu + mu_z * mu_z
-        return w_(v2 > 1e-24, lambda: ct / (2.0 * ops.sqrt(v2)), lambda: 0.0)
-
-    def regular():
-        X, M = s * mu_z / nh, mu / nh
-        w = _vrs_weight(X, M)
-
-        def vrs():
-            ga = _axial(X)
-            return ga / ops.sqrt(1.0 + (M * ga) ** 2)
-
-        g_vrs = w_(w > 0.0, vrs, lambda: 0.0)
-        g = w_(w == 1.0, lambda: g_vrs, lambda: (1.0 - w) * _glauert(X, M) + w * g_vrs)
-        return s * nh * g
-
-    return w_(nh < 1e-12, small, regular)
-
-
-def _vrs_residual(v, ct_a, ct_l, mu, mu_z, kappa):
-    """h(v) of :func:`_vrs_inflow`."""
-    return v - inflow(ct_a + ct_l * (kappa * v - mu_z), mu, mu_z)
-
-
-def _vrs_inflow(ct_a, ct_l, mu, mu_z, kappa, nu):
-    """Root of h(nu) = nu - inflow(ct_a + ct_l (kappa nu - mu_z), mu, mu_z), bracketed.
-
-    ``inflow`` increases with C_T and C_T falls with nu (ct_l < 0), so h increases with a
-    slope of at least 1 and its root is unique and lies within |h(nu)| of ``nu``: the step
-    -h(nu) brackets it (stepping further out if rounding says otherwise), and the Illinois
-    (modified regula falsi) method, which keeps the bracket, finds it."""
-    def h(v):
-        return _vrs_residual(v, ct_a, ct_l, mu, mu_z, kappa)
-
-    if ops.traced:
-        return solvers.illinois_fixed(_vrs_residual, nu, (ct_a, ct_l, mu, mu_z, kappa))
-    a, ha = nu, h(nu)
-    if ha == 0.0:
-        return a
-    d = -ha * (1.0 + 1e-9) - math.copysign(1e-15, ha)
-    b, hb = a + d, h(a + d)
-    while ha * hb > 0.0:
-        a, ha = b, hb
-        d *= 2.0
-        b, hb = a + d, h(a + d)
-    for _ in range(200):
-        c = (a * hb - b * ha) / (hb - ha)
-        hc = h(c)
-        if hc == 0.0:
-            return c
-        if hc * hb < 0.0:
-            a, ha = b, hb
-        else:
-            ha *= 0.5
-        b, hb = c, hc
-        if abs(b - a) <= 1e-14 * max(1.0, abs(b)):
-            break
-    return b
-
+# the blended inflow of the vortex-ring region and its bracketed root (cosim/heli/vrs.py)
+from cosim.heli.vrs import inflow, vrs_inflow as _vrs_inflow, vrs_weight as _vrs_weight  # noqa: F401
 
 def _newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring=True):
     """Solve nu = inflow(C_T, mu, mu_z) with C_T = ct_a + ct_l (kappa nu - mu_z).
@@ -313,6 +228,10 @@ class MainRotor:
         # the blade's built-in twist at the quadrature points: the same product loads formed
         self._tr = geom.twist_rad * rr
         self._consts = (s, c, rr, w, self._rs, -self._rs, self._rc, self._cc, self._sc, self._proj, self._tr)
+        # loads' numeric form: the rows of the inflow-angle matrix W are C3 mu + (0, D2)
+        self._fast = (s, c, rr, w, -s, self._rs, self._rc, self._proj, self._tr,
+                      np.array([c, self._cc, self._sc]), np.array([-self._rs, self._rc]))
+        self._solidity = geom.solidity
         # rho is fixed for a model: the Lock number's factor and C_T's sigma a / 2 per density
         self._per_rho = {}
 
@@ -321,7 +240,81 @@ class MainRotor:
 
         Returns (CX, CY, CT, CQ, beta0, beta1c, beta1s, lambda0); controls and rates in
         hub-wind axes (rad, rates on Omega).
+
+        Traced, this is :meth:`loads_generic`. Numeric, it is its fast form, the same
+        operations on the same values in the same order (tests/test_heli_fastpath.py holds the
+        two equal bit for bit), with fewer and cheaper numpy calls: ``array * scalar`` for
+        ``scalar * array`` and ``a + b`` for ``b + a`` (IEEE products and sums commute
+        exactly), products used twice formed once, ``ndarray.dot``, which reaches the same BLAS
+        call as ``@`` for these shapes (ddot, dgemv, dgemm with the same arguments), and the
+        3-vector of flapping as floats (numpy's elementwise float64 operations are the
+        scalar ones).
         """
+        if ops.traced:
+            return self.loads_generic(mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho)
+        s, c, r, w, ns, rs, rc, proj, tr, C3, D2 = self._fast
+        per_rho = self._per_rho.get(rho)
+        if per_rho is None:
+            per_rho = self._per_rho[rho] = (0.5 * self.g.lock(rho), 0.5 * self._solidity * self.g.lift_slope)
+        half_gamma, k = per_rho
+        g = self.g
+        lb2 = 1.0 + g.flap_spring / (g.flap_inertia * omega ** 2)  # g.lambda_beta2(omega)
+        uT = s * mu + r
+        W = C3 * mu
+        W[1:] += D2
+        upq = -(rs * pbar + rc * qbar)
+        theta = tr + th0 + c * th1c + s * th1s
+        uTW = W * uT
+        uT2t = uT * uT * theta
+        uTp = uT * upq
+        G = proj.dot(uTW.T)
+        F = proj.dot(np.array([uT2t, uTp, uT]).T)
+        M = G * half_gamma
+        M[0, 0] += lb2
+        lb1 = lb2 - 1.0
+        M[1, 1] += lb1
+        M[2, 2] += lb1
+        uTrc = uT * rc
+        f0, f1, f2 = F.T
+        rhs0 = (f0 - f1) * half_gamma
+        rhs0[1] += 2.0 * pbar
+        rhs0[2] -= 2.0 * qbar
+        nhg = -half_gamma
+        sol = ops.solve(M, np.array([rhs0, f2 * nhg, proj.dot(uTrc) * nhg]).T)
+        s0, s1, s2 = sol.T
+        TW = uTW.dot(w)
+        t_theta, t_pq, t_l = float(w.dot(uT2t)), float(w.dot(uTp)), float(w.dot(uT))
+        ct_a = k * (t_theta - t_pq - float(TW.dot(s0)))
+        ct_l = k * (-t_l - float(TW.dot(s1)))
+        ct_c = k * (-float(w.dot(uTrc)) - float(TW.dot(s2)))
+        vr, sqrt = self.vortex_ring, math.sqrt
+        # kappa = 1 in the inflow solves (1.0 * nu is nu); _start inlined
+        nu = _newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
+        lam1c = 0.0
+        if self.skew_gradient and mu > 0.0:
+            a = abs(nu - mu_z)
+            lam1c = nu * mu / (sqrt(mu * mu + a * a) + a)  # skew_gradient(nu, nu - mu_z, mu)
+            ct_a = ct_a + ct_c * lam1c
+            nu = _newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
+        lam = nu - mu_z
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
+        b0, b1c, b1s = x0 + y0 * lam + z0 * lam1c, x1 + y1 * lam + z1 * lam1c, x2 + y2 * lam + z2 * lam1c
+        ct = ct_a + ct_l * lam
+        uP = rc * lam1c + lam + upq + np.array([b0, b1c, b1s]).dot(W)
+        uPuT = uP * uT
+        ell = uT2t - uPuT
+        delta = g.delta0 + g.delta2 * ct * ct
+        d = uPuT * theta - uP * uP + uT * (delta / g.lift_slope) * uT
+        bl = (c * b1c + b0 + s * b1s) * ell
+        cx = k * float(w.dot(bl * c - d * s))
+        cy = k * float(w.dot(bl * ns - d * c))
+        cq = (k * float(w.dot(r * d)) + self._solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
+              + (self.kappa - 1.0) * ct * nu)
+        return cx, cy, ct, cq, b0, b1c, b1s, nu
+
+    def loads_generic(self, mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho):
+        """:meth:`loads` written once for both backends (``ops``): traced, it gives the
+        nonlinear FMU's expression graph; numeric, the same numbers as :meth:`loads`."""
         g = self.g
         consts = self._consts
         if ops.traced:

@@ -125,7 +125,7 @@ def _illinois_step(a, ha, b, hb, done, result, h, consts):
 
 def illinois_fixed(h, nu, consts=()):
     """The bracketed root of the increasing ``h(v, *consts)`` near ``nu``
-    (``cosim.heli.rotor._vrs_inflow``: a step -h(nu), doubled TRACED_BRACKET_ITER times at most,
+    (``cosim.heli.vrs.vrs_inflow``: a step -h(nu), doubled TRACED_BRACKET_ITER times at most,
     then TRACED_ILLINOIS_ITER Illinois steps), frozen where the loop returns."""
     w = ops.where
     a, ha = nu, h(nu, *consts)

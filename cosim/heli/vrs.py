@@ -1,7 +1,8 @@
-"""The vortex-ring / turbulent-wake inflow's axial-descent curve and blending step, for
-cosim/heli/rotor.py (whose docstring derives them): Leishman's empirical curve, a C1 bridge
-to momentum theory's windmill brake state, the C2 smoothstep of the blend, and Glauert's
-normalised root that the blend starts from.
+"""The vortex-ring / turbulent-wake inflow, for cosim/heli/rotor.py (whose docstring derives
+it): Leishman's empirical axial-descent curve, a C1 bridge to momentum theory's windmill brake
+state, the C2 smoothstep of the blend, Glauert's normalised root that the blend starts from,
+the blended inflow itself (:func:`inflow`) and the bracketed root of the rotor's coupled
+inflow equation through it (:func:`vrs_inflow`).
 """
 
 import math
@@ -91,3 +92,89 @@ def glauert(X, M):
             return gn
         g = gn
     return g
+
+
+def vrs_weight(X, M):
+    """Weight of the vortex-ring treatment: 0 outside X > VRS_X_ON, M < VRS_M_OFF."""
+    wx = smoothstep((X - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON))
+    if not ops.traced:
+        return 0.0 if wx == 0.0 else wx * (1.0 - smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL)))
+    return ops.where(wx == 0.0, lambda: 0.0, lambda: wx * (
+        1.0 - smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL))))
+
+
+def inflow(ct, mu, mu_z):
+    """Uniform induced inflow nu (before kappa) for thrust ct at edgewise mu and axial mu_z
+    (mu_z > 0 against the induced flow, i.e. descent): a smooth, single-valued function.
+
+    Outside the vortex-ring region this is Glauert's momentum root
+    nu = C_T / (2 sqrt(mu^2 + (nu - mu_z)^2)); inside, it is blended with the empirical
+    curve (see ``vrs_inflow``)."""
+    if ops.traced:
+        return ops.call("inflow", _inflow, ct, mu, mu_z)
+    return _inflow(ct, mu, mu_z)
+
+
+def _inflow(ct, mu, mu_z):
+    w_ = ops.where
+    s = w_(ct >= 0.0, lambda: 1.0, lambda: -1.0)
+    nh = ops.sqrt(0.5 * ops.fabs(ct))
+
+    def small():
+        v2 = mu * mu + mu_z * mu_z
+        return w_(v2 > 1e-24, lambda: ct / (2.0 * ops.sqrt(v2)), lambda: 0.0)
+
+    def regular():
+        X, M = s * mu_z / nh, mu / nh
+        w = vrs_weight(X, M)
+
+        def vrs():
+            ga = axial(X)
+            return ga / ops.sqrt(1.0 + (M * ga) ** 2)
+
+        g_vrs = w_(w > 0.0, vrs, lambda: 0.0)
+        g = w_(w == 1.0, lambda: g_vrs, lambda: (1.0 - w) * glauert(X, M) + w * g_vrs)
+        return s * nh * g
+
+    return w_(nh < 1e-12, small, regular)
+
+
+def _vrs_residual(v, ct_a, ct_l, mu, mu_z, kappa):
+    """h(v) of :func:`vrs_inflow`."""
+    return v - inflow(ct_a + ct_l * (kappa * v - mu_z), mu, mu_z)
+
+
+def vrs_inflow(ct_a, ct_l, mu, mu_z, kappa, nu):
+    """Root of h(nu) = nu - inflow(ct_a + ct_l (kappa nu - mu_z), mu, mu_z), bracketed.
+
+    ``inflow`` increases with C_T and C_T falls with nu (ct_l < 0), so h increases with a
+    slope of at least 1 and its root is unique and lies within |h(nu)| of ``nu``: the step
+    -h(nu) brackets it (stepping further out if rounding says otherwise), and the Illinois
+    (modified regula falsi) method, which keeps the bracket, finds it."""
+    def h(v):
+        return _vrs_residual(v, ct_a, ct_l, mu, mu_z, kappa)
+
+    if ops.traced:
+        return solvers.illinois_fixed(_vrs_residual, nu, (ct_a, ct_l, mu, mu_z, kappa))
+    a, ha = nu, h(nu)
+    if ha == 0.0:
+        return a
+    d = -ha * (1.0 + 1e-9) - math.copysign(1e-15, ha)
+    b, hb = a + d, h(a + d)
+    while ha * hb > 0.0:
+        a, ha = b, hb
+        d *= 2.0
+        b, hb = a + d, h(a + d)
+    for _ in range(200):
+        c = (a * hb - b * ha) / (hb - ha)
+        hc = h(c)
+        if hc == 0.0:
+            return c
+        if hc * hb < 0.0:
+            a, ha = b, hb
+        else:
+            ha *= 0.5
+        b, hb = c, hc
+        if abs(b - a) <= 1e-14 * max(1.0, abs(b)):
+            break
+    return b

@@ -1,0 +1,64 @@
+"""The flight model's numeric fast paths give the numbers of the form written for both backends
+(the one that tracing turns into the nonlinear FMU's C), bit for bit, signs of zero included."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.heli import Helicopter
+
+
+def _same(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a.shape == b.shape and np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b))
+
+
+@pytest.fixture(scope="module")
+def heli():
+    return Helicopter()
+
+
+def _rotor_inputs(heli, n, seed):
+    """Main-rotor arguments at trims from hover to 120 kt, perturbed, with exact zeros mixed in."""
+    rng = np.random.default_rng(seed)
+    base = []
+    for kt in (0.0, 20.0, 60.0, 120.0):
+        ld = heli.loads(heli.trim(kt).x, heli.trim(kt).u)
+        base.append((ld.mu, 0.01, 0.001, -0.002, 0.2, -0.05, 0.02, heli.omega_nominal, heli.rho))
+    out = []
+    for i in range(n):
+        a = list(base[i % len(base)])
+        for j in range(7):
+            if rng.random() < 0.5:
+                a[j] = a[j] * rng.normal(1.0, 0.5) + rng.normal(0.0, 0.02)
+        if rng.random() < 0.3:
+            a[rng.integers(7)] = 0.0 if rng.random() < 0.5 else -0.0
+        out.append(tuple(a))
+    return out
+
+
+def test_main_rotor_loads_equal_the_generic_form_bit_for_bit(heli):
+    rotor = heli.main_rotor
+    for args in _rotor_inputs(heli, 3000, 0):
+        assert _same(rotor.loads(*args), rotor.loads_generic(*args)), args
+
+
+def test_main_rotor_loads_equal_the_generic_form_without_skew_or_with_the_vortex_ring(heli):
+    from cosim.heli.rotor import MainRotor
+
+    for kw in ({"skew_gradient": False}, {"vortex_ring": True}, {"kappa": 1.13}):
+        rotor = MainRotor(heli.mr_geom, k_profile=4.65, **kw)
+        for args in _rotor_inputs(heli, 500, 1):
+            assert _same(rotor.loads(*args), rotor.loads_generic(*args)), (kw, args)
+
+
+def test_f_reads_lists_and_other_dtypes_as_floats_of_them(heli):
+    """The state and controls are read as ``float(x[i])`` whatever holds them."""
+    tr = heli.trim(30.0)
+    want = heli.f(tr.x, tr.u)
+    assert _same(heli.f(list(tr.x), tuple(tr.u)), want)
+    assert _same(heli.f(tr.x.astype(np.longdouble), tr.u.astype(">f8")), want)
+    x = np.round(tr.x).astype(int)
+    assert _same(heli.f(x, tr.u), heli.f(x.astype(float), tr.u))
+    assert all(math.isfinite(v) for v in heli.f(x, tr.u))
