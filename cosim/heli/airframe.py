@@ -13,6 +13,7 @@ the body rates, v + omega x r.
 """
 
 import bisect
+import math
 
 from cosim.heli.ops import ops
 
@@ -45,6 +46,18 @@ class Table:
         t = (v - x[i]) / (x[i + 1] - x[i])
         return y[i] + t * (y[i + 1] - y[i])
 
+    def many(self, v, others):
+        """``(self(v), *(t(v) for t in others))`` for tables on the same abscissae, numeric:
+        the segment and its fraction found once (the same operations as each call's)."""
+        x = self.x
+        if v <= x[0]:
+            return (self.y[0], *(t.y[0] for t in others))
+        if v >= x[-1]:
+            return (self.y[-1], *(t.y[-1] for t in others))
+        i = bisect.bisect_right(x, v) - 1
+        t = (v - x[i]) / (x[i + 1] - x[i])
+        return tuple(y[i] + t * (y[i + 1] - y[i]) for y in (self.y, *(o.y for o in others)))
+
     def _traced(self, v):
         """The same interpolation as a chain of if_else over the segments (x[i] <= v < x[i+1]
         picks segment i, as bisect_right does)."""
@@ -67,6 +80,8 @@ class Fuselage:
         self.cy_b = Table(*table_fn(ac, "fuselage.beta_deg", "fuselage.cy_beta"))
         self.cl_b = Table(*table_fn(ac, "fuselage.beta_deg", "fuselage.cl_beta"))
         self.cn_b = Table(*table_fn(ac, "fuselage.beta_deg", "fuselage.cn_beta"))
+        # the numeric loads look each angle up once in the tables that share its abscissae
+        assert self.cd_a.x == self.cm_a.x and all(t.x == self.cd_b.x for t in (self.cy_b, self.cl_b, self.cn_b))
 
     def loads(self, u, v, w, rho):
         """(X, Y, Z, L, M, N) about the CG, N and N m."""
@@ -76,17 +91,26 @@ class Fuselage:
         return ops.where(V2 < 1e-8, lambda: _NO_LOADS, lambda: self._loads(u, v, w, rho, V2))
 
     def _loads(self, u, v, w, rho, V2):
-        V = ops.sqrt(V2)
-        alpha = _incidence(w, u)
-        beta = ops.asin(ops.clip(v / V, -1.0, 1.0))
+        if ops.traced:
+            V = ops.sqrt(V2)
+            alpha = _incidence(w, u)
+            beta = ops.asin(ops.clip(v / V, -1.0, 1.0))
+            cd_a, cm_a = self.cd_a(alpha), self.cm_a(alpha)
+            cd_b, cy_b, cl_b, cn_b = self.cd_b(beta), self.cy_b(beta), self.cl_b(beta), self.cn_b(beta)
+        else:  # the same operations: ops' math functions, each angle looked up once
+            V = math.sqrt(V2)
+            alpha = math.atan2(w, u) if u >= 0.0 else math.atan2(w, -u)
+            beta = math.asin(max(-1.0, min(1.0, v / V)))
+            cd_a, cm_a = self.cd_a.many(alpha, (self.cm_a,))
+            cd_b, cy_b, cl_b, cn_b = self.cd_b.many(beta, (self.cy_b, self.cl_b, self.cn_b))
         q = 0.5 * rho * V2
-        D = q * (self.Sp * self.cd_a(alpha) + self.Ss * self.cd_b(beta))
+        D = q * (self.Sp * cd_a + self.Ss * cd_b)
         X = -D * u / V
-        Y = -D * v / V + q * self.Ss * self.cy_b(beta)
+        Y = -D * v / V + q * self.Ss * cy_b
         Z = -D * w / V
-        Lm = q * self.Ss * self.l * self.cl_b(beta)
-        Mm = q * self.Sp * self.l * self.cm_a(alpha)
-        Nm = q * self.Ss * self.l * self.cn_b(beta)
+        Lm = q * self.Ss * self.l * cl_b
+        Mm = q * self.Sp * self.l * cm_a
+        Nm = q * self.Ss * self.l * cn_b
         # force at the aerodynamic centre r = (xa, 0, za): r x F
         xa, za = self.xa, self.za
         Lm += -za * Y

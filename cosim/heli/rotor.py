@@ -104,24 +104,28 @@ def _newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring=True):
         return ops.call(f"newton_inflow_{'vrs' if vortex_ring else 'glauert'}",
                         lambda *a: _newton_inflow_traced(*a, vortex_ring), ct_a, ct_l, mu, mu_z, kappa, nu)
     nu0 = nu
-    # _newton_step inlined (some 40 steps per f(x, u)), with its step-invariant products
-    # formed once: the same operations in the same order
-    mu2, k_ctl, sqrt = mu * mu, kappa * ct_l, math.sqrt
+    # _newton_step inlined (some 40 steps per f(x, u)), with its step-invariant products and
+    # its repeated ones (2 s, |step|; kappa nu - mu_z is nu - mu_z for kappa = 1) formed
+    # once: the same operations in the same order
+    mu2, k_ctl, sqrt, copysign, unit = mu * mu, kappa * ct_l, math.sqrt, math.copysign, kappa == 1.0
     for _ in range(50):
-        ct = ct_a + ct_l * (kappa * nu - mu_z)
         dm = nu - mu_z
+        ct = ct_a + ct_l * (dm if unit else kappa * nu - mu_z)
         s2 = mu2 + dm * dm
         if s2 > 1e-12:
-            s = sqrt(s2)
-            step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / (2.0 * s * s2))
+            s_2 = 2.0 * sqrt(s2)
+            step = (nu - ct / s_2) / (1.0 - k_ctl / s_2 + ct * dm / (s_2 * s2))
         else:
             s = 1e-6
             step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / 2e-18)
-        if abs(step) > 0.05:
-            step = math.copysign(0.05, step)
-        nu -= step
-        if abs(step) < 1e-15:
-            break
+        a = abs(step)
+        if a > 0.05:
+            step = copysign(0.05, step)
+            nu -= step
+        else:
+            nu -= step
+            if a < 1e-15:
+                break
     if not vortex_ring:
         return nu
     ct = ct_a + ct_l * (kappa * nu - mu_z)
@@ -228,12 +232,15 @@ class MainRotor:
         # the blade's built-in twist at the quadrature points: the same product loads formed
         self._tr = geom.twist_rad * rr
         self._consts = (s, c, rr, w, self._rs, -self._rs, self._rc, self._cc, self._sc, self._proj, self._tr)
-        # loads' numeric form: the rows of the inflow-angle matrix W are C3 mu + (0, D2)
-        self._fast = (s, c, rr, w, -s, self._rs, self._rc, self._proj, self._tr,
-                      np.array([c, self._cc, self._sc]), np.array([-self._rs, self._rc]))
+        # loads' numeric form: the products with the quadrature points formed as one (k, n)
+        # array times a column of factors (see loads)
+        rc1 = self._rc
+        self._fast = (np.array([c, self._cc, self._sc, s, self._rs, np.ones_like(s), rc1, rc1, c, s]),
+                      np.array([-self._rs, rc1]), np.array([c, -s, s, c, rr]), s, c, rr, w, rc1, self._proj,
+                      self._tr)
         self._solidity = geom.solidity
         # rho is fixed for a model: the Lock number's factor and C_T's sigma a / 2 per density
-        self._per_rho = {}
+        self._per_rho, self._fast_rho = {}, {}
 
     def loads(self, mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho):
         """Non-dimensional hub-wind loads.
@@ -252,35 +259,43 @@ class MainRotor:
         """
         if ops.traced:
             return self.loads_generic(mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho)
-        s, c, r, w, ns, rs, rc, proj, tr, C3, D2 = self._fast
-        per_rho = self._per_rho.get(rho)
+        base, D2, ends, s, c, r, w, rc, proj, tr = self._fast
+        per_rho = self._fast_rho.get(rho)
         if per_rho is None:
-            per_rho = self._per_rho[rho] = (0.5 * self.g.lock(rho), 0.5 * self._solidity * self.g.lift_slope)
-        half_gamma, k = per_rho
+            hg = 0.5 * self.g.lock(rho)
+            per_rho = self._fast_rho[rho] = (hg, 0.5 * self._solidity * self.g.lift_slope,
+                                            np.array([[hg], [-hg], [-hg]]))
+        half_gamma, k, hg3 = per_rho
         g = self.g
         lb2 = 1.0 + g.flap_spring / (g.flap_inertia * omega ** 2)  # g.lambda_beta2(omega)
-        uT = s * mu + r
-        W = C3 * mu
-        W[1:] += D2
-        upq = -(rs * pbar + rc * qbar)
-        theta = tr + th0 + c * th1c + s * th1s
-        uTW = W * uT
-        uT2t = uT * uT * theta
-        uTp = uT * upq
+        # rows: W = [mu c, mu cc - rs, mu sc + rc], uT = mu s + r, upq = -(pbar rs + qbar rc),
+        # 1 and rc (times uT below), and the cyclic's two terms of theta
+        P = base * np.array([mu, mu, mu, mu, pbar, 1.0, 1.0, qbar, th1c, th1s])[:, None]
+        P[1:3] += D2
+        uT = P[3]
+        uT += r
+        upq = P[4]
+        upq += P[7]
+        np.negative(upq, out=upq)
+        theta = tr + th0 + P[8] + P[9]
+        W = P[:3]
+        # rows: uT W (3), uT uT theta, uT upq, uT, uT rc
+        Q = P[:7] * uT
+        uT2t = Q[3]
+        uT2t *= theta
+        uTW, uTp, uTrc = Q[:3], Q[4], Q[6]
         G = proj.dot(uTW.T)
-        F = proj.dot(np.array([uT2t, uTp, uT]).T)
+        F = proj.dot(Q[3:6].T)  # proj @ [uT2t, uTp, uT].T
         M = G * half_gamma
         M[0, 0] += lb2
         lb1 = lb2 - 1.0
         M[1, 1] += lb1
         M[2, 2] += lb1
-        uTrc = uT * rc
         f0, f1, f2 = F.T
-        rhs0 = (f0 - f1) * half_gamma
-        rhs0[1] += 2.0 * pbar
-        rhs0[2] -= 2.0 * qbar
-        nhg = -half_gamma
-        sol = ops.solve(M, np.array([rhs0, f2 * nhg, proj.dot(uTrc) * nhg]).T)
+        rhs = np.array([f0 - f1, f2, proj.dot(uTrc)]) * hg3  # the columns of the right-hand side
+        rhs[0, 1] += 2.0 * pbar
+        rhs[0, 2] -= 2.0 * qbar
+        sol = ops.solve(M, rhs.T)
         s0, s1, s2 = sol.T
         TW = uTW.dot(w)
         t_theta, t_pq, t_l = float(w.dot(uT2t)), float(w.dot(uTp)), float(w.dot(uT))
@@ -306,9 +321,10 @@ class MainRotor:
         delta = g.delta0 + g.delta2 * ct * ct
         d = uPuT * theta - uP * uP + uT * (delta / g.lift_slope) * uT
         bl = (c * b1c + b0 + s * b1s) * ell
-        cx = k * float(w.dot(bl * c - d * s))
-        cy = k * float(w.dot(bl * ns - d * c))
-        cq = (k * float(w.dot(r * d)) + self._solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
+        E = np.array([bl, bl, d, d, d]) * ends  # bl c, bl (-s), d s, d c, d r
+        cx = k * float(w.dot(E[0] - E[2]))
+        cy = k * float(w.dot(E[1] - E[3]))
+        cq = (k * float(w.dot(E[4])) + self._solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
               + (self.kappa - 1.0) * ct * nu)
         return cx, cy, ct, cq, b0, b1c, b1s, nu
 
