@@ -79,11 +79,12 @@ def earth_from_body(phi, theta, psi):
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
+    # built flat and reshaped: the same (3, 3) array as from nested rows, at less cost
     return np.array([
-        [ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
-        [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
-        [-st, sf * ct, cf * ct],
-    ])
+        ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp,
+        ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp,
+        -st, sf * ct, cf * ct,
+    ]).reshape(3, 3)
 
 
 def heading_rate(x):
@@ -95,10 +96,9 @@ def augmented_derivative(model, X, u):
     """Derivative of the 14-vector [model state (11), earth position (3)] with the controls
     ``u`` (4,): the model's ``f`` and the earth-axis velocity ``L_EB (u, v, w)``."""
     x = X[:11]
-    dX = np.empty(14)
-    dX[:11] = model.f(x, u)
-    dX[11:] = earth_from_body(x[6], x[7], x[8]) @ x[:3]
-    return dX
+    f = model.f(x, u)
+    # ndarray.dot is @ here (the same dgemv call), with less overhead
+    return np.concatenate((f, earth_from_body(x[6], x[7], x[8]).dot(x[:3])))
 
 
 def rk4_step(model, X, u, h, substeps=1):
@@ -106,11 +106,12 @@ def rk4_step(model, X, u, h, substeps=1):
     ``substeps`` equal parts; ``X`` is [state (11), earth position (3)]."""
     dt = h / substeps
     for _ in range(substeps):
+        # array * scalar is scalar * array (IEEE products commute), at less cost
         k1 = augmented_derivative(model, X, u)
-        k2 = augmented_derivative(model, X + 0.5 * dt * k1, u)
-        k3 = augmented_derivative(model, X + 0.5 * dt * k2, u)
-        k4 = augmented_derivative(model, X + dt * k3, u)
-        X = X + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        k2 = augmented_derivative(model, X + k1 * (0.5 * dt), u)
+        k3 = augmented_derivative(model, X + k2 * (0.5 * dt), u)
+        k4 = augmented_derivative(model, X + k3 * dt, u)
+        X = X + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
     return X
 
 

@@ -27,6 +27,18 @@ def _incidence(n, a):
     return ops.where(a >= 0.0, lambda: ops.atan2(n, a), lambda: ops.atan2(n, -a))
 
 
+def _lookup(x, ys, v):
+    """``[Table(x, y)(v) for y in ys]``, numeric: the segment and its fraction found once for
+    tables on the same abscissae (the same operations as each table's call)."""
+    if v <= x[0]:
+        return [y[0] for y in ys]
+    if v >= x[-1]:
+        return [y[-1] for y in ys]
+    i = bisect.bisect_right(x, v) - 1
+    t = (v - x[i]) / (x[i + 1] - x[i])
+    return [y[i] + t * (y[i + 1] - y[i]) for y in ys]
+
+
 class Table:
     """Linear interpolation with constant extrapolation; scalar and fast (bisect)."""
 
@@ -45,18 +57,6 @@ class Table:
         i = bisect.bisect_right(x, v) - 1
         t = (v - x[i]) / (x[i + 1] - x[i])
         return y[i] + t * (y[i + 1] - y[i])
-
-    def many(self, v, others):
-        """``(self(v), *(t(v) for t in others))`` for tables on the same abscissae, numeric:
-        the segment and its fraction found once (the same operations as each call's)."""
-        x = self.x
-        if v <= x[0]:
-            return (self.y[0], *(t.y[0] for t in others))
-        if v >= x[-1]:
-            return (self.y[-1], *(t.y[-1] for t in others))
-        i = bisect.bisect_right(x, v) - 1
-        t = (v - x[i]) / (x[i + 1] - x[i])
-        return tuple(y[i] + t * (y[i + 1] - y[i]) for y in (self.y, *(o.y for o in others)))
 
     def _traced(self, v):
         """The same interpolation as a chain of if_else over the segments (x[i] <= v < x[i+1]
@@ -82,6 +82,8 @@ class Fuselage:
         self.cn_b = Table(*table_fn(ac, "fuselage.beta_deg", "fuselage.cn_beta"))
         # the numeric loads look each angle up once in the tables that share its abscissae
         assert self.cd_a.x == self.cm_a.x and all(t.x == self.cd_b.x for t in (self.cy_b, self.cl_b, self.cn_b))
+        self._by_alpha = (self.cd_a.x, (self.cd_a.y, self.cm_a.y))
+        self._by_beta = (self.cd_b.x, (self.cd_b.y, self.cy_b.y, self.cl_b.y, self.cn_b.y))
 
     def loads(self, u, v, w, rho):
         """(X, Y, Z, L, M, N) about the CG, N and N m."""
@@ -101,8 +103,8 @@ class Fuselage:
             V = math.sqrt(V2)
             alpha = math.atan2(w, u) if u >= 0.0 else math.atan2(w, -u)
             beta = math.asin(max(-1.0, min(1.0, v / V)))
-            cd_a, cm_a = self.cd_a.many(alpha, (self.cm_a,))
-            cd_b, cy_b, cl_b, cn_b = self.cd_b.many(beta, (self.cy_b, self.cl_b, self.cn_b))
+            cd_a, cm_a = _lookup(*self._by_alpha, alpha)
+            cd_b, cy_b, cl_b, cn_b = _lookup(*self._by_beta, beta)
         q = 0.5 * rho * V2
         D = q * (self.Sp * cd_a + self.Ss * cd_b)
         X = -D * u / V
@@ -132,6 +134,7 @@ class Surface:
         self.clmax = float(g("cl_max"))
         self.d0, self.d1, self.d2 = (float(v) for v in g("drag"))
         self.plane = plane
+        self._xz = plane == "xz"
 
     def loads(self, u, v, w, p, q, r, rho):
         x, z = self.x, self.z
@@ -139,7 +142,7 @@ class Surface:
         ul = u + q * z
         vl = v + r * x - p * z
         wl = w - q * x
-        if self.plane == "xz":
+        if self._xz:
             a_, n_ = ul, wl
         else:
             a_, n_ = ul, vl
@@ -150,16 +153,21 @@ class Surface:
 
     def _loads(self, a_, n_, V2, rho):
         x, z = self.x, self.z
-        V = ops.sqrt(V2)
-        alpha = _incidence(n_, a_)
-        alpha += self.i0
-        cl = self.clmax * ops.tanh(self.a * alpha / self.clmax)
+        if ops.traced:
+            V = ops.sqrt(V2)
+            alpha = _incidence(n_, a_)
+            alpha += self.i0
+            cl = self.clmax * ops.tanh(self.a * alpha / self.clmax)
+        else:  # the same with the math functions called directly
+            V = math.sqrt(V2)
+            alpha = (math.atan2(n_, a_) if a_ >= 0.0 else math.atan2(n_, -a_)) + self.i0
+            cl = self.clmax * math.tanh(self.a * alpha / self.clmax)
         cd = self.d0 + self.d1 * alpha + self.d2 * alpha * alpha
         qS = 0.5 * rho * V2 * self.S
         # lift perpendicular to the local flow in its plane, drag along it
         fa = qS * (cl * n_ - cd * a_) / V
         fn = qS * (-cl * a_ - cd * n_) / V
-        if self.plane == "xz":
+        if self._xz:
             X, Y, Z = fa, 0.0, fn
         else:
             X, Y, Z = fa, fn, 0.0

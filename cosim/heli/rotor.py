@@ -414,6 +414,7 @@ class TailRotor:
         self.k3 = float(k3)
         self.k_profile = float(k_profile)
         self._per_rho = {}
+        self._solidity = geom.solidity
 
     def loads(self, mu, mu_z, th0, omega, rho):
         """Returns (CT, CQ, beta0, lambda0) of the tail rotor (non-dimensional on its own
@@ -421,23 +422,24 @@ class TailRotor:
         g = self.g
         per_rho = self._per_rho.get(rho) if not ops.traced else None
         if per_rho is None:  # pure functions of rho, once per density (as in MainRotor.loads)
-            per_rho = (g.lock(rho), 0.5 * g.solidity * g.lift_slope)
+            per_rho = (g.lock(rho), 0.5 * self._solidity * g.lift_slope)
             if not ops.traced:
                 self._per_rho[rho] = per_rho
         lock, k = per_rho
-        gl = lock / g.lambda_beta2(omega)
+        gl = lock / (1.0 + g.flap_spring / (g.flap_inertia * omega ** 2))  # g.lambda_beta2(omega)
         mu2 = mu * mu
         den = 1.0 - self.k3 * gl * (1.0 + mu2) / 8.0
         th_a = th0 / den
         th_l = -self.k3 * gl / 6.0 / den
         ct_a = k * th_a * (1.0 / 3.0 + 0.5 * mu2)
         ct_l = k * (th_l * (1.0 / 3.0 + 0.5 * mu2) - 0.5)
-        nu = _newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, _start(ct_a, ct_l, mu_z, 1.0),
-                            self.vortex_ring)
+        start = (math.sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0) if not ops.traced
+                 else _start(ct_a, ct_l, mu_z, 1.0))
+        nu = _newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, start, self.vortex_ring)
         lam = nu - mu_z
         ct = ct_a + ct_l * lam
         th_star = th_a + th_l * lam
         beta0 = gl * (th_star * (1.0 + mu2) / 8.0 - lam / 6.0)
         delta = g.delta0 + g.delta2 * ct * ct
-        cq = ct * lam + g.solidity * delta / 8.0 * (1.0 + self.k_profile * mu2)
+        cq = ct * lam + self._solidity * delta / 8.0 * (1.0 + self.k_profile * mu2)
         return ct, cq, beta0, nu
