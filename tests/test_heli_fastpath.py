@@ -62,3 +62,25 @@ def test_f_reads_lists_and_other_dtypes_as_floats_of_them(heli):
     x = np.round(tr.x).astype(int)
     assert _same(heli.f(x, tr.u), heli.f(x.astype(float), tr.u))
     assert all(math.isfinite(v) for v in heli.f(x, tr.u))
+
+
+def test_fuselage_looks_each_angle_up_as_each_table_does(heli):
+    """The numeric fuselage loads find each angle's segment once for all the tables on its
+    abscissae: the same numbers as each table's own call, below, inside and above them."""
+    fus = heli.fuselage
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        u, v, w = (rng.normal(0.0, 30.0, 3) * (rng.random(3) < 0.9)).tolist()
+        V2 = u * u + v * v + w * w
+        if V2 < 1e-8:
+            continue
+        V = math.sqrt(V2)
+        alpha = math.atan2(w, u) if u >= 0.0 else math.atan2(w, -u)  # the model's incidence
+        beta = math.asin(max(-1.0, min(1.0, v / V)))
+        q = 0.5 * heli.rho * V2
+        D = q * (fus.Sp * fus.cd_a(alpha) + fus.Ss * fus.cd_b(beta))
+        X, Y, Z = -D * u / V, -D * v / V + q * fus.Ss * fus.cy_b(beta), -D * w / V
+        L = q * fus.Ss * fus.l * fus.cl_b(beta) + (-fus.za * Y)
+        M = q * fus.Sp * fus.l * fus.cm_a(alpha) + (fus.za * X - fus.xa * Z)
+        N = q * fus.Ss * fus.l * fus.cn_b(beta) + fus.xa * Y
+        assert _same(fus.loads(u, v, w, heli.rho), (X, Y, Z, L, M, N)), (u, v, w)

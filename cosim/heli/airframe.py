@@ -27,16 +27,15 @@ def _incidence(n, a):
     return ops.where(a >= 0.0, lambda: ops.atan2(n, a), lambda: ops.atan2(n, -a))
 
 
-def _lookup(x, ys, v):
-    """``[Table(x, y)(v) for y in ys]``, numeric: the segment and its fraction found once for
-    tables on the same abscissae (the same operations as each table's call)."""
+def _segment(x, v):
+    """``(i, t)``: v in segment i of the abscissae x at fraction t, as :class:`Table`'s call
+    finds it; ``(0, None)`` or ``(-1, None)`` below or above the table."""
     if v <= x[0]:
-        return [y[0] for y in ys]
+        return 0, None
     if v >= x[-1]:
-        return [y[-1] for y in ys]
+        return -1, None
     i = bisect.bisect_right(x, v) - 1
-    t = (v - x[i]) / (x[i + 1] - x[i])
-    return [y[i] + t * (y[i + 1] - y[i]) for y in ys]
+    return i, (v - x[i]) / (x[i + 1] - x[i])
 
 
 class Table:
@@ -82,8 +81,6 @@ class Fuselage:
         self.cn_b = Table(*table_fn(ac, "fuselage.beta_deg", "fuselage.cn_beta"))
         # the numeric loads look each angle up once in the tables that share its abscissae
         assert self.cd_a.x == self.cm_a.x and all(t.x == self.cd_b.x for t in (self.cy_b, self.cl_b, self.cn_b))
-        self._by_alpha = (self.cd_a.x, (self.cd_a.y, self.cm_a.y))
-        self._by_beta = (self.cd_b.x, (self.cd_b.y, self.cy_b.y, self.cl_b.y, self.cn_b.y))
 
     def loads(self, u, v, w, rho):
         """(X, Y, Z, L, M, N) about the CG, N and N m."""
@@ -103,8 +100,19 @@ class Fuselage:
             V = math.sqrt(V2)
             alpha = math.atan2(w, u) if u >= 0.0 else math.atan2(w, -u)
             beta = math.asin(max(-1.0, min(1.0, v / V)))
-            cd_a, cm_a = _lookup(*self._by_alpha, alpha)
-            cd_b, cy_b, cl_b, cn_b = _lookup(*self._by_beta, beta)
+            i, t = _segment(self.cd_a.x, alpha)
+            y1, y2 = self.cd_a.y, self.cm_a.y
+            if t is None:
+                cd_a, cm_a = y1[i], y2[i]
+            else:  # each table's y[i] + t (y[i + 1] - y[i])
+                cd_a, cm_a = y1[i] + t * (y1[i + 1] - y1[i]), y2[i] + t * (y2[i + 1] - y2[i])
+            i, t = _segment(self.cd_b.x, beta)
+            y1, y2, y3, y4 = self.cd_b.y, self.cy_b.y, self.cl_b.y, self.cn_b.y
+            if t is None:
+                cd_b, cy_b, cl_b, cn_b = y1[i], y2[i], y3[i], y4[i]
+            else:
+                cd_b, cy_b = y1[i] + t * (y1[i + 1] - y1[i]), y2[i] + t * (y2[i + 1] - y2[i])
+                cl_b, cn_b = y3[i] + t * (y3[i + 1] - y3[i]), y4[i] + t * (y4[i + 1] - y4[i])
         q = 0.5 * rho * V2
         D = q * (self.Sp * cd_a + self.Ss * cd_b)
         X = -D * u / V

@@ -106,6 +106,9 @@ class Helicopter:
         kp = g("main_rotor.profile_radial_flow_factor")
         self.mr_geom = rotor_geometry(ac, "main_rotor")
         self.tr_geom = rotor_geometry(ac, "tail_rotor")
+        # the geometry's derived constants that the loads use, once (the same doubles)
+        self._mr_area, self._tr_area = self.mr_geom.area_m2, self.tr_geom.area_m2
+        self._half_k = 0.5 * self.mr_geom.blades * self.mr_geom.flap_spring
         self.main_rotor = MainRotor(self.mr_geom, kappa=g("main_rotor.induced_power_factor"), k_profile=kp)
         self.tail_rotor = TailRotor(self.tr_geom, k3=g("tail_rotor.pitch_flap_k3"), k_profile=kp)
         self.gamma_s = g("main_rotor.shaft_tilt_fwd_rad")
@@ -159,9 +162,9 @@ class Helicopter:
         th1s_hw = t1s * cw + t1c * sw
         cx, cy, ct, cq, b0, b1c, b1s, lam0 = self.main_rotor.loads(
             mu, mu_z, phw / om, qhw / om, t0, th1s_hw, th1c_hw, om, rho)
-        f0 = rho * mg.area_m2 * OR * OR
+        f0 = rho * self._mr_area * OR * OR
         Xw, Yw, Zw = f0 * cx, f0 * cy, -f0 * ct
-        half_k = 0.5 * mg.blades * mg.flap_spring
+        half_k = self._half_k
         Lw, Mw = -half_k * b1s, -half_k * b1c
         Q_R = f0 * R * cq
         Xs, Ys = cw * Xw - sw * Yw, sw * Xw + cw * Yw
@@ -182,7 +185,7 @@ class Helicopter:
         ut, vt, wt = u + q * zt, v + r * xt - p * zt, w - q * xt
         mut = ops.hypot(ut, wt) / ORt
         ctt, cqt, bt0, _ = self.tail_rotor.loads(mut, -vt / ORt, t0tr, omt, rho)
-        f0t = rho * tg.area_m2 * ORt * ORt
+        f0t = rho * self._tr_area * ORt * ORt
         T_T = f0t * ctt * self.fin_blockage
         Q_T = f0t * tg.radius_m * cqt
         Y += T_T

@@ -236,11 +236,11 @@ class MainRotor:
         # array times a column of factors (see loads)
         rc1 = self._rc
         self._fast = (np.array([c, self._cc, self._sc, s, self._rs, np.ones_like(s), rc1, rc1, c, s]),
-                      np.array([-self._rs, rc1]), np.array([c, -s, s, c, rr]), s, c, rr, w, rc1, self._proj,
+                      np.array([-self._rs, rc1, rr]), np.array([c, -s, s, c, rr]), s, c, rr, w, rc1, self._proj,
                       self._tr)
         self._solidity = geom.solidity
         # rho is fixed for a model: the Lock number's factor and C_T's sigma a / 2 per density
-        self._per_rho, self._fast_rho = {}, {}
+        self._per_rho = {}
 
     def loads(self, mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho):
         """Non-dimensional hub-wind loads.
@@ -260,20 +260,17 @@ class MainRotor:
         if ops.traced:
             return self.loads_generic(mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho)
         base, D2, ends, s, c, r, w, rc, proj, tr = self._fast
-        per_rho = self._fast_rho.get(rho)
+        per_rho = self._per_rho.get(rho)
         if per_rho is None:
-            hg = 0.5 * self.g.lock(rho)
-            per_rho = self._fast_rho[rho] = (hg, 0.5 * self._solidity * self.g.lift_slope,
-                                            np.array([[hg], [-hg], [-hg]]))
-        half_gamma, k, hg3 = per_rho
+            per_rho = self._per_rho[rho] = (0.5 * self.g.lock(rho), 0.5 * self._solidity * self.g.lift_slope)
+        half_gamma, k = per_rho
         g = self.g
         lb2 = 1.0 + g.flap_spring / (g.flap_inertia * omega ** 2)  # g.lambda_beta2(omega)
         # rows: W = [mu c, mu cc - rs, mu sc + rc], uT = mu s + r, upq = -(pbar rs + qbar rc),
         # 1 and rc (times uT below), and the cyclic's two terms of theta
         P = base * np.array([mu, mu, mu, mu, pbar, 1.0, 1.0, qbar, th1c, th1s])[:, None]
-        P[1:3] += D2
+        P[1:4] += D2  # [-rs, rc, r]
         uT = P[3]
-        uT += r
         upq = P[4]
         upq += P[7]
         np.negative(upq, out=upq)
@@ -286,16 +283,20 @@ class MainRotor:
         uTW, uTp, uTrc = Q[:3], Q[4], Q[6]
         G = proj.dot(uTW.T)
         F = proj.dot(Q[3:6].T)  # proj @ [uT2t, uTp, uT].T
-        M = G * half_gamma
-        M[0, 0] += lb2
-        lb1 = lb2 - 1.0
-        M[1, 1] += lb1
-        M[2, 2] += lb1
-        f0, f1, f2 = F.T
-        rhs = np.array([f0 - f1, f2, proj.dot(uTrc)]) * hg3  # the columns of the right-hand side
-        rhs[0, 1] += 2.0 * pbar
-        rhs[0, 2] -= 2.0 * qbar
-        sol = ops.solve(M, rhs.T)
+        # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand side's columns
+        # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc,
+        # entry by entry as floats (numpy's operations on them are these) in one array
+        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = G.tolist()
+        (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F.tolist()
+        p0, p1, p2 = proj.dot(uTrc).tolist()
+        lb1, nhg = lb2 - 1.0, -half_gamma
+        A = np.array([g00 * half_gamma + lb2, g01 * half_gamma, g02 * half_gamma,
+                      g10 * half_gamma, g11 * half_gamma + lb1, g12 * half_gamma,
+                      g20 * half_gamma, g21 * half_gamma, g22 * half_gamma + lb1,
+                      (f00 - f01) * half_gamma, f02 * nhg, p0 * nhg,
+                      (f10 - f11) * half_gamma + 2.0 * pbar, f12 * nhg, p1 * nhg,
+                      (f20 - f21) * half_gamma - 2.0 * qbar, f22 * nhg, p2 * nhg]).reshape(6, 3)
+        sol = ops.solve(A[:3], A[3:])
         s0, s1, s2 = sol.T
         TW = uTW.dot(w)
         t_theta, t_pq, t_l = float(w.dot(uT2t)), float(w.dot(uTp)), float(w.dot(uT))
@@ -322,8 +323,9 @@ class MainRotor:
         d = uPuT * theta - uP * uP + uT * (delta / g.lift_slope) * uT
         bl = (c * b1c + b0 + s * b1s) * ell
         E = np.array([bl, bl, d, d, d]) * ends  # bl c, bl (-s), d s, d c, d r
-        cx = k * float(w.dot(E[0] - E[2]))
-        cy = k * float(w.dot(E[1] - E[3]))
+        ex, ey = E[:2] - E[2:4]
+        cx = k * float(w.dot(ex))
+        cy = k * float(w.dot(ey))
         cq = (k * float(w.dot(E[4])) + self._solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
               + (self.kappa - 1.0) * ct * nu)
         return cx, cy, ct, cq, b0, b1c, b1s, nu
