@@ -131,8 +131,9 @@ def _newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring=True):
     ct = ct_a + ct_l * (kappa * nu - mu_z)
     nh = math.sqrt(0.5 * abs(ct))
     if nh > 1e-12 and abs(step) < 1e-12:
-        sg = 1.0 if ct >= 0.0 else -1.0
-        if _vrs_weight(sg * mu_z / nh, mu / nh) == 0.0:
+        X = (1.0 if ct >= 0.0 else -1.0) * mu_z / nh
+        # below VRS_X_ON the weight is 0 without its smoothsteps (their first branch)
+        if (X - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON) <= 0.0 or _vrs_weight(X, mu / nh) == 0.0:
             return nu
     # start from Glauert's iterate when it converged (close to the root at the region's
     # edge), else from the state-only start
