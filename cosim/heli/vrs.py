@@ -148,7 +148,7 @@ def vrs_inflow(ct_a, ct_l, mu, mu_z, kappa, nu):
     """Root of h(nu) = nu - inflow(ct_a + ct_l (kappa nu - mu_z), mu, mu_z), bracketed.
 
     ``inflow`` increases with C_T and C_T falls with nu (ct_l < 0), so h increases with a
-    slope of at least 1 and its root is unique and lies within |h(nu)| of ``nu``: the step
+    slope of at least 1 and its root is unique and lies within ``|h(nu)|`` of ``nu``: the step
     -h(nu) brackets it (stepping further out if rounding says otherwise), and the Illinois
     (modified regula falsi) method, which keeps the bracket, finds it."""
     def h(v):
