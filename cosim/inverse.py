@@ -286,7 +286,7 @@ def solve(fp: mte.FlightPath, model=None, step_s=DEFAULT_STEP_S, *, substeps=1,
     iters = np.zeros(n + 1, dtype=int)
     resid = np.zeros(n + 1)
     controls[0], states[0], pos[0] = u, X[:11], X[11:]
-    resid[0] = float(np.max(np.abs(_residual(X, want, 0, tau_pos_s, tau_psi_s))))
+    resid[0] = float(np.abs(_residual(X, want, 0, tau_pos_s, tau_psi_s)).max())
     if resid[0] > 1e-3:
         raise CosimError(f"the trim does not match the start of {fp.name}: earth velocity or "
                          f"heading rate off by {resid[0]:.3g} (m/s, rad/s)")
@@ -310,7 +310,7 @@ def solve(fp: mte.FlightPath, model=None, step_s=DEFAULT_STEP_S, *, substeps=1,
     for k in range(n):
         X1 = integrate(u)
         r = _residual(X1, want, k + 1, tau_pos_s, tau_psi_s)
-        err = float(np.max(np.abs(r)))
+        err = float(np.abs(r).max())
         it = 0
         fresh = False
         while not err <= tol:
@@ -330,7 +330,7 @@ def solve(fp: mte.FlightPath, model=None, step_s=DEFAULT_STEP_S, *, substeps=1,
             u_new = u + du
             X1_new = integrate(u_new)
             r_new = _residual(X1_new, want, k + 1, tau_pos_s, tau_psi_s)
-            err_new = float(np.max(np.abs(r_new)))
+            err_new = float(np.abs(r_new).max())
             it += 1
             if not err_new <= 0.5 * err and not fresh:
                 # poor contraction with an old Jacobian: rebuild it at the current point
@@ -353,7 +353,7 @@ def solve(fp: mte.FlightPath, model=None, step_s=DEFAULT_STEP_S, *, substeps=1,
 
 def _residual(X, want, k, tau_pos_s, tau_psi_s):
     x = X[:11]
-    vE = earth_from_body(x[6], x[7], x[8]) @ x[:3]
+    vE = earth_from_body(x[6], x[7], x[8]).dot(x[:3])
     r = np.empty(4)
     r[:3] = vE - want.vel[k] + (X[11:] - want.pos[k]) / tau_pos_s
     r[3] = heading_rate(x) - want.psi_dot[k] + (x[8] - want.psi[k]) / tau_psi_s

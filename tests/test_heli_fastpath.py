@@ -84,3 +84,21 @@ def test_fuselage_looks_each_angle_up_as_each_table_does(heli):
         M = q * fus.Sp * fus.l * fus.cm_a(alpha) + (fus.za * X - fus.xa * Z)
         N = q * fus.Ss * fus.l * fus.cn_b(beta) + fus.xa * Y
         assert _same(fus.loads(u, v, w, heli.rho), (X, Y, Z, L, M, N)), (u, v, w)
+
+
+def test_vortex_ring_inflow_equals_its_generic_form_bit_for_bit():
+    """``vrs.inflow``'s numeric form (Python branches for ``ops.where``) against the form that
+    tracing uses, over thrust, edgewise and axial flow through the vortex-ring region."""
+    from cosim.heli import vrs
+
+    rng = np.random.default_rng(4)
+    inside = 0
+    for _ in range(20000):
+        ct = float(rng.normal(0.0, 0.01)) if rng.random() < 0.97 else 0.0
+        mu = abs(float(rng.normal(0.0, 0.05))) * (rng.random() < 0.9)
+        nh = math.sqrt(0.5 * abs(ct))
+        mu_z = float(rng.normal(0.0, 3.0)) * nh if rng.random() < 0.7 else float(rng.normal(0.0, 0.1))
+        if nh > 1e-12:
+            inside += vrs.vrs_weight(math.copysign(1.0, ct) * mu_z / nh, mu / nh) > 0.0
+        assert _same(vrs.inflow(ct, mu, mu_z), vrs._inflow(ct, mu, mu_z)), (ct, mu, mu_z)
+    assert inside > 3000  # the blend and Leishman's curve are exercised, not only Glauert's root

@@ -74,9 +74,10 @@ def glauert(X, M):
         return solvers.glauert_fixed(X, M)
     lo, hi = 0.0, max(X, 0.0) + 1.0
     g = hi
+    MM = M * M
     for _ in range(100):
         d = g - X
-        q = d * d + M * M
+        q = d * d + MM
         f = g * g * q - 1.0
         if f == 0.0:
             return g
@@ -112,7 +113,26 @@ def inflow(ct, mu, mu_z):
     curve (see ``vrs_inflow``)."""
     if ops.traced:
         return ops.call("inflow", _inflow, ct, mu, mu_z)
-    return _inflow(ct, mu, mu_z)
+    return _inflow_numeric(ct, mu, mu_z)
+
+
+def _inflow_numeric(ct, mu, mu_z):
+    """:func:`_inflow` in numeric runs, its ``ops.where`` branches (and :func:`axial`'s) as
+    Python ones: the same operations (the rotor's vortex-ring solve calls this often)."""
+    s = 1.0 if ct >= 0.0 else -1.0
+    nh = math.sqrt(0.5 * abs(ct))
+    if nh < 1e-12:
+        v2 = mu * mu + mu_z * mu_z
+        return ct / (2.0 * math.sqrt(v2)) if v2 > 1e-24 else 0.0
+    X, M = s * mu_z / nh, mu / nh
+    w = vrs_weight(X, M)
+    if w > 0.0:
+        ga = leishman(X)[0] if X <= VRS_X_END else windmill(X) if X >= VRS_X_WM else bridge(X)
+        g_vrs = ga / math.sqrt(1.0 + (M * ga) ** 2)
+    else:
+        g_vrs = 0.0
+    g = g_vrs if w == 1.0 else (1.0 - w) * glauert(X, M) + w * g_vrs
+    return s * nh * g
 
 
 def _inflow(ct, mu, mu_z):
