@@ -28,9 +28,6 @@ ALLOWED = {
                "teardown (a forked child that must not run its parent's clean-up; cosim.cli.session's fast exit)",
     "libcosimpy-last-error": "libcosimpy 0.0.6 gives libcosim's last error message only through "
                              "libcosimpy._internal.get_last_error_message (cosim/libcosim.py, one place)",
-    "numpy-gesv": "numpy.linalg.solve's LAPACK gufunc is public only behind argument checks that cost more "
-                  "than the 3x3 solve; the flight model calls it as np.linalg.solve does, under the same error "
-                  "state (cosim/heli/ops.py, one place)",
     "libcosimpy-start-time": "libcosimpy 0.0.6's CosimExecution.from_step_size starts every execution at 0; "
                              "another start time needs libcosim's cosim_execution_create through "
                              "libcosimpy._internal and the class's own construction key (cosim/libcosim.py)",

@@ -37,21 +37,8 @@ import math
 import operator
 
 import numpy as np
-from numpy.linalg import LinAlgError, _umath_linalg  # house: allow numpy-gesv
 
 __all__ = ["ops", "tracing"]
-
-
-def _singular(err, flag):
-    raise LinAlgError("Singular matrix")
-
-
-def _solve_numeric(a, b, _gesv=_umath_linalg.solve, _errstate=np.errstate):
-    """``np.linalg.solve(a, b)`` for float64 a (n, n) and b (n, k): its LAPACK gufunc (dgesv)
-    under its floating-point error state (a singular ``a`` raises LinAlgError), without its
-    argument checks and type dispatch, which cost the flight model more than the solve."""
-    with _errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
-        return _gesv(a, b, signature="dd->d")
 
 
 def _where_numeric(cond, if_true, if_false):
@@ -90,7 +77,7 @@ _NUMERIC = {
     "rows": np.array,  # a list of equal rows (n,) -> (k, n), as np.vstack gives, with less overhead
     "bmul": operator.mul,
     "vecmat": operator.matmul,
-    "solve": _solve_numeric,
+    "solve": np.linalg.solve,
     "empty": lambda n, m: np.empty((n, m)),
     "vector": np.array,
     "logical_and": lambda a, b: a and b,
