@@ -174,10 +174,10 @@ def bode_phase_deg(analysis):
 
 def plot_bode(analysis, path, title=""):
     """Bode plot of the open loop with the crossover marked."""
-    from cosim.figures import log_axes, save_png, subplots, thin
+    from cosim.figures import figure, log_axes, save_png, thin
 
     w, L = analysis["omega_rad_s"], analysis["L"]
-    fig, (a1, a2) = subplots(2, 1, figsize=(7, 6), dpi=100, sharex=True)
+    fig, (a1, a2) = figure("bode")
     a1.semilogx(*thin(w, 20 * np.log10(np.abs(L))))
     a1.axhline(0.0, color="k", lw=0.8)
     a1.set_ylabel("|L| (dB)")

@@ -16,7 +16,11 @@ the cheap way, with the same content:
 - a line with far more points than the picture has pixel columns is drawn from its extremes
   per column (:func:`thin`), which is what the raster shows;
 - :func:`preload` readies matplotlib (fonts, text layout, the math text parser) in a process
-  that forks workers, so that each does not pay it again.
+  that forks workers, so that each does not pay it again; and it makes, ahead, the figures a
+  study case draws (:data:`KINDS`: their figure, axes and a dozen ticks an axis, about a third
+  of a figure's cost), which each forked case then takes (:func:`figure`) instead of making
+  its own. A figure is taken once: a process that draws more of a kind makes them afresh, the
+  same way.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["subplots", "save_png", "thin", "log_axes", "power_label", "preload", "THIN_COLUMNS"]
+__all__ = ["subplots", "figure", "save_png", "thin", "log_axes", "power_label", "preload", "make_ahead", "KINDS", "THIN_COLUMNS"]
 
 # matplotlib settings of every figure made here (see the module docstring)
 _RC = {"axes.titley": 1.0}
@@ -51,6 +55,51 @@ def subplots(nrows=1, ncols=1, dpi=110, **kwargs):
         fig = Figure(figsize=kwargs.pop("figsize", None), dpi=dpi)
         FigureCanvasAgg(fig)
         return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
+#: The figures a study case draws, by name: :func:`subplots`' arguments, ``colorbar`` (an axes
+#: beside the last one, where ``Figure.colorbar(ax=...)`` would put it) and how many a case
+#: draws (:func:`preload` makes that many ahead).
+KINDS = {
+    "comparison": dict(args=dict(nrows=2, ncols=1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]}),
+                       count=2),  # the tracking and the margin estimate
+    "bode": dict(args=dict(nrows=2, ncols=1, figsize=(7, 6), dpi=100, sharex=True), count=1),
+    "inverse": dict(args=dict(nrows=2, ncols=1, figsize=(8, 6), sharex=True), count=1),
+    "landscape": dict(args=dict(figsize=(7, 5.5)), colorbar=True, count=1),
+}
+
+#: Ticks made ahead on each axis of a figure made by :func:`preload` (an axis draws about 6-10).
+_READY_TICKS = 12
+
+_POOL = {}
+
+
+def _make(kind):
+    spec = KINDS[kind]
+    fig, axes = subplots(**spec["args"])
+    if not spec.get("colorbar"):
+        return fig, axes
+    from matplotlib.colorbar import make_axes_gridspec
+
+    # what Figure.colorbar(mappable, ax=axes) does to make its axes (matplotlib 3.10)
+    cax, colorbar_kw = make_axes_gridspec(axes)
+    fig.sca(axes)
+    cax.grid(visible=False, which="both", axis="both")
+    return fig, axes, cax, colorbar_kw
+
+
+def figure(kind):
+    """A new figure of :data:`KINDS` ``kind``: one :func:`preload` made, or a fresh one alike.
+
+    Returns
+    -------
+    tuple
+        ``(figure, axes)`` as :func:`subplots` returns them; with a colorbar,
+        ``(figure, axes, colorbar_axes, colorbar_kwargs)``, the last two for
+        ``figure.colorbar(mappable, cax=colorbar_axes, **colorbar_kwargs)``.
+    """
+    ready = _POOL.get(kind)
+    return ready.pop() if ready else _make(kind)
 
 
 def save_png(fig, path, dpi=None):
@@ -165,8 +214,9 @@ def thin(x, y, columns=THIN_COLUMNS):
 
 def preload():
     """Import matplotlib's figure and ready what its first figure in a process otherwise
-    readies (font lookup and loading, text layout, the math text parser, PNG writing), for a
-    process that then forks workers which draw (:func:`cosim.study.preload`)."""
+    readies (font lookup and loading, text layout, the math text parser, PNG writing), and make
+    the figures of :data:`KINDS` ahead (:func:`figure`), for a process that then forks workers
+    which draw (:func:`cosim.study.preload`)."""
     import io
 
     # one small figure: the font files, their lookup and the PNG writer are shared by every size
@@ -178,3 +228,17 @@ def preload():
     a2.set_ylabel("y (deg$^2$)")
     log_axes(a1)
     _write_png(fig, io.BytesIO())
+    make_ahead()
+
+
+def make_ahead():
+    """Make the figures of :data:`KINDS` a case draws, for :func:`figure` to hand out: as many
+    of each as a case draws, each axis with a dozen ticks made (those an axis draws)."""
+    for kind, spec in KINDS.items():
+        ready = _POOL.setdefault(kind, [])
+        while len(ready) < spec["count"]:
+            made = _make(kind)
+            for ax in made[0].axes:
+                ax.xaxis.get_major_ticks(_READY_TICKS)
+                ax.yaxis.get_major_ticks(_READY_TICKS)
+            ready.append(made)

@@ -15,9 +15,9 @@ __all__ = ["plot", "write"]
 
 def plot(res: InverseResult, file) -> None:
     """PNG of attitudes (deg) and controls (deg) against time."""
-    from cosim.figures import save_png, subplots
+    from cosim.figures import figure, save_png
 
-    fig, axes = subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, axes = figure("inverse")
     for c in ("phi", "theta", "psi"):
         axes[0].plot(res.time_s, np.degrees(getattr(res, c)), label=c)
     axes[0].set_ylabel("attitude (deg)")

@@ -64,16 +64,18 @@ def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
 
 def write(plant_spec, reference, options, bounds, plant_response, tracking, margin, path, title="", points=11):
     """landscape.png of one case: ``tracking`` and ``margin`` are the two :class:`cosim.fit.FitResult`."""
-    from cosim.figures import save_png, subplots
+    from cosim.figures import KINDS, figure, save_png, subplots
 
     ti = tracking.parameters["TI"]
     kp, tl, J = cost_grid(plant_spec, reference, options, bounds, ti, points)
     fk, fl, pm, worst = stability_grid(plant_response, bounds, ti, options.pilot)
-    fig, ax = subplots(figsize=(7, 5.5))
     levels = np.quantile(J[np.isfinite(J)], np.linspace(0, 1, 15)) if np.isfinite(J).any() else None
     if levels is not None:
+        fig, ax, cax, colorbar_kw = figure("landscape")
         cs = ax.contourf(kp, tl, np.log10(J), levels=np.log10(np.unique(levels)), cmap="viridis")
-        fig.colorbar(cs, ax=ax, label="log10 cost J (deg^2)")
+        fig.colorbar(cs, cax=cax, label="log10 cost J (deg^2)", **colorbar_kw)
+    else:  # no cost anywhere: no colorbar, the axes its full width
+        fig, ax = subplots(**KINDS["landscape"]["args"])
     need = (margin.constraints or {}).get("min_phase_margin_deg") or 30.0
     pm_clean = np.nan_to_num(pm, nan=180.0)
     if worst is not None:

@@ -44,6 +44,10 @@ __all__ = ["margins_of_rows", "pilot_margins_grid", "pilot_loop_max_real_grid", 
 
 #: Pilots per block of the frequency-domain arrays (1200 frequencies each): about 1.2 MB a block, inside the cache.
 CHUNK = 64
+#: Pilots per block of the closed-loop poles: their arrays are small (a dozen roots a pilot), so a
+#: block is large, and numpy's per-call overhead (Horner's rule is a Python loop over the
+#: coefficients) is paid a few times per grid rather than once per 64 pilots.
+POLE_CHUNK = 1024
 
 _KEYS = ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB", "phase_crossover_rad_s")
 
@@ -265,8 +269,8 @@ def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crosso
         return np.full(shape, math.nan)
     kp, tl, ti = kp.ravel(), tl.ravel(), ti.ravel()
     out = np.empty(kp.size)
-    for a in range(0, kp.size, CHUNK):
-        sl = slice(a, a + CHUNK)
+    for a in range(0, kp.size, POLE_CHUNK):
+        sl = slice(a, a + POLE_CHUNK)
         poles = loop_poles_grid(plant_response, kp[sl], tl[sl], ti[sl], tau_s, TN_s)
         own = _own(poles, plant_response.plant_poles, wc[sl], plant_response.plant_zeros)
         out[sl] = np.where(own, -np.inf, poles.real).max(axis=1)

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 
 from cosim.columns import FIT_FILES, SIMULATE_FILES, columns_entry
-from cosim.figures import save_png, subplots, thin
+from cosim.figures import figure, save_png, thin
 from cosim.units import DEG_PER_RAD
 
 __all__ = ["write_fit", "write_simulation", "write_history", "plot_comparison", "summary_table", "atomic_write_text",
@@ -61,7 +61,7 @@ def plot_comparison(history, path, title="", measured=None, control=""):
     # columns by position: a plant whose output is not an angle names them with its unit
     time, reference, response, pilot = (frame[c] for c in frame.columns[:4])
     unit = getattr(history, "output_unit", "")
-    fig, (ax1, ax2) = subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    fig, (ax1, ax2) = figure("comparison")
     ax1.plot(*thin(time, reference), "k--", label="reference (command)")
     if measured is not None:
         ax1.plot(*thin(time, measured.sample(history.time_s) * DEG_PER_RAD), "C2", lw=0.8, label="measured")

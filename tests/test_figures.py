@@ -75,3 +75,55 @@ def test_log_axes_label_decades_in_plain_text_with_minor_ticks_at_2_and_5():
     within = minor[(minor > 1.0) & (minor < 10.0)]
     assert np.allclose(within, [2.0, 5.0])
     assert power_label(-100.0) == "\u221210²" and power_label(0.5) == "0.5"
+
+
+def _pixels(fig):
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+
+def _draw_two_panels(fig, a1, a2, log=False):
+    t = np.linspace(0.05, 60.0, 3000)
+    plot = a1.semilogx if log else a1.plot
+    plot(t, np.sin(t), "k--", label="reference")
+    a1.set_title("Kp = 0.2, TL = 0.3 s")
+    a1.legend(loc="best")
+    a1.grid(True, alpha=0.3)
+    (a2.semilogx if log else a2.plot)(t, np.cos(t) * 40.0, "C1")
+    a2.set_ylabel("pilot demand (deg)")
+    a2.set_xlabel("time (s)")
+    a2.grid(True, which="both", alpha=0.3)
+    if log:
+        log_axes(a1, a2)
+    fig.tight_layout()
+
+
+@pytest.mark.parametrize("kind", ["comparison", "bode", "inverse"])
+def test_a_figure_made_ahead_draws_the_pixels_of_a_fresh_one(kind):
+    from cosim import figures
+
+    figures.make_ahead()
+    ahead = [figures.figure(kind) for _ in range(figures.KINDS[kind]["count"])]
+    assert all(len(f[1][0].xaxis.majorTicks) >= 12 for f in ahead)  # made with their ticks
+    fresh = figures.figure(kind)  # none left ahead: a new one
+    assert fresh[0] not in [f[0] for f in ahead] and len(fresh[1][0].xaxis.majorTicks) < 12
+    for fig, (a1, a2) in (ahead[0], fresh):
+        _draw_two_panels(fig, a1, a2, log=kind == "bode")
+    assert np.array_equal(_pixels(ahead[0][0]), _pixels(fresh[0]))
+
+
+def test_the_landscape_kind_has_the_colorbar_figure_colorbar_makes():
+    from cosim import figures
+
+    k, t = np.meshgrid(np.linspace(0.1, 0.3, 11), np.linspace(0.1, 0.6, 11))
+    J = np.log10(1.0 + (k - 0.2) ** 2 + (t - 0.3) ** 2)
+    figures.make_ahead()
+    fig, ax, cax, kw = figures.figure("landscape")
+    cs = ax.contourf(k, t, J, levels=8)
+    fig.colorbar(cs, cax=cax, label="log10 cost", **kw)
+    fig.tight_layout()
+    ref, rax = subplots(**figures.KINDS["landscape"]["args"])
+    cs = rax.contourf(k, t, J, levels=8)
+    ref.colorbar(cs, ax=rax, label="log10 cost")
+    ref.tight_layout()
+    assert np.array_equal(_pixels(fig), _pixels(ref))
