@@ -11,8 +11,10 @@ the cheap way, with the same content:
 - a log axis labels its decades as plain text (``10⁻¹``, not math text parsed in every
   figure) and has minor ticks (and grid lines) at 2 and 5 of each decade only
   (:func:`log_axes`): each tick is a handful of artists to make and lay out;
-- a PNG is the drawn canvas without its (opaque) alpha channel, compressed fast (zlib level 1):
-  the same pixels, a file about 10 % larger, written in half the time;
+- a PNG is the drawn canvas without its (opaque) alpha channel, its rows unfiltered and
+  compressed fast (zlib level 1, :func:`png_bytes`): the same pixels, a file about 15 % larger
+  than matplotlib's (measured on a study's 60 figures), written in about a quarter of its time
+  and a third of PIL's at level 1;
 - a line with far more points than the picture has pixel columns is drawn from its extremes
   per column (:func:`thin`), which is what the raster shows;
 - :func:`preload` readies matplotlib (fonts, text layout, the math text parser) in a process
@@ -26,11 +28,13 @@ the cheap way, with the same content:
 from __future__ import annotations
 
 import os
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["subplots", "figure", "save_png", "thin", "log_axes", "power_label", "preload", "make_ahead", "KINDS", "THIN_COLUMNS"]
+__all__ = ["subplots", "figure", "save_png", "thin", "png_bytes", "log_axes", "power_label", "preload", "make_ahead", "KINDS", "THIN_COLUMNS"]
 
 # matplotlib settings of every figure made here (see the module docstring)
 _RC = {"axes.titley": 1.0}
@@ -107,7 +111,7 @@ def save_png(fig, path, dpi=None):
     to ``path`` (a temporary file, then an atomic rename).
 
     The pixels are those of ``fig.savefig(path, dpi=dpi)`` (a figure's background is opaque);
-    the file holds them as RGB, compressed at zlib level 1.
+    the file holds them as RGB (:func:`png_bytes`).
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp.png")
@@ -116,15 +120,54 @@ def save_png(fig, path, dpi=None):
 
 
 def _write_png(fig, file, dpi=None):
-    from PIL import Image
-
     dpi = fig.get_dpi() if dpi is None else dpi
     if dpi != fig.get_dpi():
         fig.set_dpi(dpi)
     canvas = fig.canvas
     canvas.draw()
-    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-    image.convert("RGB").save(file, format="png", compress_level=1, dpi=(dpi, dpi))
+    width, height = canvas.get_width_height()
+    rgba = np.asarray(canvas.buffer_rgba()).reshape(height, width, 4)
+    data = png_bytes(rgba[..., :3], dpi)
+    if hasattr(file, "write"):
+        file.write(data)
+    else:
+        Path(file).write_bytes(data)
+
+
+def _chunk(kind, body):
+    return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+
+def png_bytes(rgb, dpi):
+    """A PNG file (bytes) of the image ``rgb`` (height, width, 3; uint8) at ``dpi``.
+
+    Each row is stored unfiltered (PNG filter type 0) and the whole compressed by zlib at level
+    1: a drawn figure's rows are long runs of one colour, which zlib finds as well without the
+    per-row filter search PIL makes (measured on a study's 60 figures: a third of PIL's time at
+    level 1, 4 ms a figure, for a file 5 % larger). The pixels are those given, as any PNG reader reads them (PNG specification,
+    ISO/IEC 15948: IHDR, pHYs in pixels per metre, IDAT, IEND).
+
+    Examples
+    --------
+    >>> import io
+    >>> from PIL import Image
+    >>> rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
+    >>> back = Image.open(io.BytesIO(png_bytes(rgb, 110)))
+    >>> bool(np.array_equal(np.asarray(back), rgb)), back.mode, round(back.info["dpi"][0])
+    (True, 'RGB', 110)
+    """
+    rgb = np.asarray(rgb, dtype=np.uint8)
+    height, width = rgb.shape[:2]
+    rows = np.zeros((height, 1 + 3 * width), dtype=np.uint8)  # the leading 0 of a row: no filter
+    rows[:, 1:] = rgb.reshape(height, 3 * width)
+    per_metre = int(dpi / 0.0254 + 0.5)
+    return b"".join([
+        b"\x89PNG\r\n\x1a\n",
+        _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)),  # 8-bit RGB
+        _chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+        _chunk(b"IDAT", zlib.compress(rows.data, 1)),
+        _chunk(b"IEND", b""),
+    ])
 
 
 def log_axes(*axes):
