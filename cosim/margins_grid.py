@@ -7,7 +7,7 @@ known in advance; here the same quantities are formed for all of them at once by
 broadcasting (pilots along the first axis, frequencies or roots along the last).
 
 - :func:`pilot_margins_grid` repeats :func:`cosim.margins.pilot_margins` operation for
-  operation on rows of a 2-D array, the crossings chosen as the point function chooses them
+  operation on rows of a 2-D array (:func:`loop_rows`, in place in one block), the crossings chosen as the point function chooses them
   (the first of the smallest) and their frequencies by ``math.exp`` as there. Measured on the
   study's plants it equals the point function bit for bit (tests/test_margins_grid.py); it is
   not proved to, since numpy may pick other SIMD kernels for other array shapes.
@@ -40,7 +40,7 @@ from cosim.margins import unwrap_phase
 from cosim.pilot_poles import PLANT_POLE_RADIUS, STABILITY_PADE_ORDER, UNMOVED_RADIUS, pade
 from cosim.units import DEG_PER_RAD
 
-__all__ = ["margins_of_rows", "pilot_margins_grid", "pilot_loop_max_real_grid", "loop_poles_grid", "CHUNK"]
+__all__ = ["margins_of_rows", "loop_rows", "pilot_margins_grid", "pilot_loop_max_real_grid", "loop_poles_grid", "CHUNK"]
 
 #: Pilots per block of the frequency-domain arrays (1200 frequencies each): about 1.2 MB a block, inside the cache.
 CHUNK = 64
@@ -75,6 +75,12 @@ def _exp(values):
     return np.array([math.exp(v) for v in values.tolist()], dtype=float)
 
 
+def _where_rows(mask):
+    """``numpy.nonzero`` of a 2-D mask (rows, then columns, in row-major order), from the flat
+    indices: a third of its time."""
+    return np.divmod(np.flatnonzero(mask), mask.shape[1])
+
+
 def margins_of_rows(log_omega, L):
     """:func:`loop_margins` of each row of ``L`` (n, m) on one grid (``ln omega``, m values).
 
@@ -89,13 +95,14 @@ def margins_of_rows(log_omega, L):
         of each row, NaN where there is no crossing of that kind.
     """
     lw = log_omega
-    lm = np.log(np.abs(L))
+    lm = np.abs(L)
+    np.log(lm, out=lm)
     phase = unwrap_phase(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
     n = L.shape[0]
     out = {k: np.full(n, math.nan) for k in ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB",
                                                 "phase_crossover_rad_s")}
     # gain crossovers: |L| falling through 1
-    r, i = np.nonzero((lm[:, :-1] >= 0.0) & (lm[:, 1:] < 0.0))
+    r, i = _where_rows((lm[:, :-1] >= 0.0) & (lm[:, 1:] < 0.0))
     a, b = lm[r, i], lm[r, i + 1]
     f = a / (a - b)
     ph = phase[r, i] + f * (phase[r, i + 1] - phase[r, i])
@@ -107,7 +114,7 @@ def margins_of_rows(log_omega, L):
     out["crossover_rad_s"][has] = _exp(lw[j] + f[first] * (lw[j + 1] - lw[j]))
     # phase crossovers: angle + pi through a multiple of 2 pi, where |L| < 1
     k = np.floor((phase + math.pi) / (2.0 * math.pi))
-    r, i = np.nonzero(k[:, :-1] != k[:, 1:])
+    r, i = _where_rows(k[:, :-1] != k[:, 1:])
     target = np.maximum(k[r, i], k[r, i + 1]) * 2.0 * math.pi - math.pi
     g = (target - phase[r, i]) / (phase[r, i + 1] - phase[r, i])
     mag = lm[r, i] + g * (lm[r, i + 1] - lm[r, i])
@@ -121,11 +128,27 @@ def margins_of_rows(log_omega, L):
     return out
 
 
-def _margins_block(plant_response, kp, tl, ti, tau_s, TN_s):
+def loop_rows(plant_response, kp, tl, ti, tau_s, TN_s, out=None):
+    """The open loops ``L`` (n, m) of the pilots ``kp``, ``tl``, ``ti`` (1-D, n each) on the
+    plant's grid: :func:`cosim.margins.pilot_margins`' expression, operation for operation
+    (``Kp (1 + TL s) / (1 + TI s) exp(-tau s) / (1 + TN s) P``, left to right), each written
+    into ``out`` (a complex (n, m) array, made when None) rather than into a new temporary; a
+    lag shared by all pilots (a landscape's slice) has its ``1 + TI s`` formed once, the same
+    numbers for every row."""
     delay, lag = plant_response.pilot_fixed_factors(tau_s, TN_s)
-    s = plant_response.s[None, :]
-    L = kp[:, None] * (1 + tl[:, None] * s) / (1 + ti[:, None] * s) * delay / lag * plant_response.response
-    return margins_of_rows(plant_response.log_omega, L)
+    s = plant_response.s
+    L = np.multiply(tl[:, None], s, out=out)
+    np.add(L, 1, out=L)
+    np.multiply(kp[:, None], L, out=L)
+    lag_rows = (1 + ti[0] * s) if ti.size and (ti == ti[0]).all() else (1 + ti[:, None] * s)
+    np.divide(L, lag_rows, out=L)
+    np.multiply(L, delay, out=L)
+    np.divide(L, lag, out=L)
+    return np.multiply(L, plant_response.response, out=L)
+
+
+def _margins_block(plant_response, kp, tl, ti, tau_s, TN_s, out=None):
+    return margins_of_rows(plant_response.log_omega, loop_rows(plant_response, kp, tl, ti, tau_s, TN_s, out))
 
 
 def pilot_margins_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
@@ -148,8 +171,10 @@ def pilot_margins_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
     """
     kp, tl, ti, shape = _pilots(Kp, TL_s, TI_s)
     out = {k: np.empty(kp.size) for k in _KEYS}
+    buf = np.empty((min(CHUNK, kp.size), plant_response.s.size), dtype=complex)
     for a in range(0, kp.size, CHUNK):
-        block = _margins_block(plant_response, kp[a:a + CHUNK], tl[a:a + CHUNK], ti[a:a + CHUNK], tau_s, TN_s)
+        n = min(CHUNK, kp.size - a)
+        block = _margins_block(plant_response, kp[a:a + n], tl[a:a + n], ti[a:a + n], tau_s, TN_s, buf[:n])
         for k in _KEYS:
             out[k][a:a + CHUNK] = block[k]
     return {k: v.reshape(shape) for k, v in out.items()}
@@ -169,7 +194,8 @@ def _horner(c, s):
     """Polynomials (rows of ``c``, highest power first) at the points ``s`` (n, r)."""
     v = np.zeros_like(s)
     for k in range(c.shape[1]):
-        v = v * s + c[:, k:k + 1]
+        np.multiply(v, s, out=v)
+        np.add(v, c[:, k:k + 1], out=v)
     return v
 
 

@@ -214,3 +214,19 @@ def test_docstring_examples():
     for module in (margins, margins_grid):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0
+
+
+@pytest.mark.parametrize("shared_lag", [True, False])
+def test_loop_rows_is_the_point_functions_loop_bit_for_bit(record, shared_lag):
+    from cosim.margins_grid import loop_rows
+
+    pr = PlantResponse.from_record(record)
+    X = _pilots(40)
+    if shared_lag:
+        X[:, 2] = 0.37  # a landscape's slice: one lag, its 1 + TI s formed once
+    L = loop_rows(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN)
+    delay, lag = pr.pilot_fixed_factors(TAU, TN)
+    for i, (kp, tl, ti) in enumerate(X):
+        # cosim.margins.pilot_margins' expression, one pilot
+        point = kp * (1 + tl * pr.s) / (1 + ti * pr.s) * delay / lag * pr.response
+        assert np.array_equal(L[i], point)
