@@ -174,6 +174,7 @@ def bode_phase_deg(analysis):
 
 def plot_bode(analysis, path, title=""):
     """Bode plot of the open loop with the crossover marked."""
+    from cosim.figlayout import layout
     from cosim.figures import figure, log_axes, save_png, thin
 
     w, L = analysis["omega_rad_s"], analysis["L"]
@@ -193,5 +194,5 @@ def plot_bode(analysis, path, title=""):
     for ax in (a1, a2):
         ax.grid(True, which="both", alpha=0.3)
     log_axes(a1, a2)
-    fig.tight_layout()
+    layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, path)

@@ -15,6 +15,7 @@ __all__ = ["plot", "write"]
 
 def plot(res: InverseResult, file) -> None:
     """PNG of attitudes (deg) and controls (deg) against time."""
+    from cosim.figlayout import layout
     from cosim.figures import figure, save_png
 
     fig, axes = figure("inverse")
@@ -30,7 +31,7 @@ def plot(res: InverseResult, file) -> None:
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
-    fig.tight_layout()
+    layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, file)
 
 

@@ -64,6 +64,7 @@ def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
 
 def write(plant_spec, reference, options, bounds, plant_response, tracking, margin, path, title="", points=11):
     """landscape.png of one case: ``tracking`` and ``margin`` are the two :class:`cosim.fit.FitResult`."""
+    from cosim.figlayout import layout
     from cosim.figures import KINDS, figure, save_png, subplots
 
     ti = tracking.parameters["TI"]
@@ -99,5 +100,5 @@ def write(plant_spec, reference, options, bounds, plant_response, tracking, marg
     ax.set_ylabel("TL (s)")
     ax.set_title(f"{title}: cost over Kp, TL at TI = {ti:.3f} s".strip(": "))
     ax.legend(loc="lower left", fontsize=8)
-    fig.tight_layout()
+    layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, path)

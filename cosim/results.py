@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 from cosim.columns import FIT_FILES, SIMULATE_FILES, columns_entry
+from cosim.figlayout import layout
 from cosim.figures import figure, save_png, thin
 from cosim.units import DEG_PER_RAD
 
@@ -76,7 +77,7 @@ def plot_comparison(history, path, title="", measured=None, control=""):
     ax2.set_ylabel(f"pilot demand on {control} ({unit_in})" if control else f"pilot control demand ({unit_in})")
     ax2.set_xlabel("time (s)")
     ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
+    layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, path)
 
 

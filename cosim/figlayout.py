@@ -1,0 +1,200 @@
+"""Subplot margins like ``Figure.tight_layout``'s, from text metrics alone (issue 11).
+
+``tight_layout`` finds the margins by laying out every tick, tick label and axis label of the
+figure (the ``Tick`` artists, their text, their bounding boxes), which the draw that follows
+does again: about a third of a study figure's drawing time. The margins depend only on how far
+the text sticks out of each axes, and that is known from the tick labels' strings and a few
+font metrics: the strings come from each axis' locator and formatter (what the draw will
+label), their sizes from the renderer's text metrics (kept per string, size and resolution, so
+a process measures ``0.5`` once). :func:`tight_margins` adds them up the way ``tight_layout``
+does (matplotlib 3.10, ``_tight_layout._auto_adjust_subplotpars``: a pad of 1.08 font sizes
+round the figure and between rows) for the figures made here: axes stacked in one column,
+each row one axes or one axes and its colorbar. Anything else (an offset text, labelled minor
+ticks, math text, a several-line label, another arrangement) is laid out by ``tight_layout``
+itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["tight_margins", "layout", "PAD"]
+
+#: The pad round the figure and between rows, in font sizes (``tight_layout``'s default).
+PAD = 1.08
+
+_METRICS = {}
+
+
+class _Unsupported(Exception):
+    """The figure needs ``tight_layout`` itself."""
+
+
+def _size(renderer, text, points):
+    """``(width, height, descent)`` (pixels) of one line of plain ``text`` at ``points``, as
+    ``Text.get_window_extent`` measures it (a line is at least as high and deep as ``lp``)."""
+    if "$" in text or "\n" in text:
+        raise _Unsupported(text)
+    key = (text, points, renderer.dpi)
+    hit = _METRICS.get(key)
+    if hit is None:
+        from matplotlib.font_manager import FontProperties
+
+        prop = FontProperties(size=points)
+        w, h, d = renderer.get_text_width_height_descent(text, prop, ismath=False)
+        _, lp_h, lp_d = renderer.get_text_width_height_descent("lp", prop, ismath=False)
+        hit = _METRICS[key] = (w, max(h, lp_h), max(d, lp_d))
+    return hit
+
+
+def _points(name):
+    from matplotlib import rcParams
+    from matplotlib.font_manager import FontProperties
+
+    return FontProperties(size=rcParams[name]).get_size_in_points()
+
+
+def _tick_labels(axis):
+    """The major tick labels the draw will show, with their positions along the axes (0-1)."""
+    from matplotlib.ticker import NullFormatter, NullLocator
+
+    if not isinstance(axis.get_minor_formatter(), NullFormatter) and \
+            not isinstance(axis.get_minor_locator(), NullLocator):
+        raise _Unsupported("labelled minor ticks")
+    low, high = sorted(axis.get_view_interval())
+    locs = np.asarray(axis.get_major_locator()(), dtype=float)
+    formatter = axis.get_major_formatter()
+    labels = formatter.format_ticks(locs)  # all of them, as the draw formats them
+    if formatter.get_offset():
+        raise _Unsupported("offset text")
+    t = axis.get_transform()
+    tl, th = t.transform([low, high])
+    tlocs = t.transform(locs)
+    slack = 1e-10 * abs(th - tl)  # the draw's test (transforms._interval_contains_close)
+    return [(s, (p - tl) / (th - tl)) for s, p in zip(labels, tlocs) if s and tl - slack <= p <= th + slack]
+
+
+def _overhang(ax, renderer, px_per_pt):
+    """How far (pixels) the axes ``ax`` and its text reach beyond its cell of the grid on the
+    left, right, bottom and top (negative: short of it, a colorbar narrowed to its aspect)."""
+    from matplotlib import rcParams
+
+    fig = ax.get_figure(root=True)
+    legend = ax.get_legend()
+    if legend is not None and legend.get_bbox_to_anchor() is not ax.bbox:
+        raise _Unsupported("a legend placed by bbox_to_anchor (perhaps outside the axes)")
+    cell = ax.get_position(original=True).transformed(fig.transFigure)
+    ax.apply_aspect()  # what the draw does first
+    box = ax.get_position(original=False).transformed(fig.transFigure)
+    short = {"left": box.x0 - cell.x0, "right": cell.x1 - box.x1, "bottom": box.y0 - cell.y0, "top": cell.y1 - box.y1}
+    reach = dict.fromkeys(short, 0.0)  # of the text, beyond the box
+    for name, axis, along, ends in (("x", ax.xaxis, box.width, ("left", "right")),
+                                    ("y", ax.yaxis, box.height, ("bottom", "top"))):
+        params = axis.get_tick_params(which="major")
+        sides = {"x": (("bottom", "labelbottom"), ("top", "labeltop")),
+                 "y": (("left", "labelleft"), ("right", "labelright"))}[name]
+        shown = [side for side, key in sides if params.get(key, side in ("bottom", "left"))]
+        if len(shown) > 1:
+            raise _Unsupported("tick labels on both sides")
+        out_dir = params.get("direction", rcParams[f"{name}tick.direction"]) in ("out", "inout")
+        tick = params.get("size", rcParams[f"{name}tick.major.size"]) * px_per_pt if out_dir else 0.0
+        for side, _ in sides:  # the tick marks outside the spines (a spine's extent has them)
+            if params.get(side, side in ("bottom", "left")):
+                reach[side] = max(reach[side], tick)
+        points = params.get("labelsize") or _points(f"{name}tick.labelsize")
+        if isinstance(points, str):
+            raise _Unsupported("a named tick label size")
+        across = 0.0
+        if shown:
+            labels = _tick_labels(axis)
+            sizes = [_size(renderer, s, points) for s, _ in labels]
+            if sizes:
+                across = tick + params.get("pad", rcParams[f"{name}tick.major.pad"]) * px_per_pt + max(
+                    w if name == "y" else h for w, h, _ in sizes)
+                # the first and last labels, centred on their ticks, may pass the box's ends
+                for (_, frac), (w, h, _) in ((labels[0], sizes[0]), (labels[-1], sizes[-1])):
+                    half = (w if name == "x" else h) / 2.0
+                    reach[ends[0]] = max(reach[ends[0]], half - frac * along)
+                    reach[ends[1]] = max(reach[ends[1]], half - (1.0 - frac) * along)
+        label = axis.get_label()
+        if label.get_text():
+            side = axis.get_label_position()
+            if shown and side != shown[0]:
+                raise _Unsupported("an axis label away from its tick labels")
+            # its height only: tight_layout leaves an axis label's (and a title's) length out
+            across += rcParams["axes.labelpad"] * px_per_pt + _size(renderer, label.get_text(),
+                                                                   label.get_fontsize())[1]
+            shown = [side]
+        if shown:
+            reach[shown[0]] = max(reach[shown[0]], across)
+    titles = [ax.get_title(loc) for loc in ("center", "left", "right")]
+    if any(titles):
+        # on its baseline, titlepad above the axes: its descent hangs into the pad
+        sizes = [_size(renderer, s, ax.title.get_fontsize()) for s in titles if s]
+        reach["top"] = max(reach["top"], rcParams["axes.titlepad"] * px_per_pt + max(h - d for _, h, d in sizes))
+    return {k: reach[k] - short[k] for k in short}
+
+
+def tight_margins(fig):
+    """The ``subplots_adjust`` arguments ``tight_layout`` would set on ``fig`` (see the module);
+    None when the figure is not one of the kinds this computes."""
+    from matplotlib import rcParams
+
+    try:
+        return _margins(fig, rcParams)
+    except _Unsupported:
+        return None
+
+
+def _margins(fig, rcParams):
+    if fig.legends or fig.texts or fig.get_suptitle() or fig.get_supxlabel() or fig.get_supylabel():
+        raise _Unsupported("text of the figure's own")
+    renderer = fig.canvas.get_renderer()
+    px_per_pt = fig.dpi / 72.0
+    rows = {}
+    grid = None
+    for ax in fig.axes:
+        spec = ax.get_subplotspec()
+        if spec is None or not ax.get_visible():
+            raise _Unsupported("an axes outside a grid")
+        top = spec.get_topmost_subplotspec()
+        if grid is None:
+            grid = top.get_gridspec()
+        if top.get_gridspec() is not grid or grid.ncols != 1:
+            raise _Unsupported("not one column of axes")
+        rows.setdefault(top.rowspan.start, []).append(ax)
+    if grid is None or len(rows) != grid.nrows:
+        raise _Unsupported("an empty row")
+    width_px, height_px = fig.get_size_inches() * fig.dpi
+    pad = PAD * rcParams["font.size"] * px_per_pt
+    need = []
+    for r in range(grid.nrows):
+        axes = sorted(rows[r], key=lambda a: a.get_position().x0)
+        hangs = [_overhang(ax, renderer, px_per_pt) for ax in axes]
+        need.append({"left": hangs[0]["left"], "right": hangs[-1]["right"],
+                     "bottom": max(h["bottom"] for h in hangs), "top": max(h["top"] for h in hangs)})
+    left = (max(n["left"] for n in need) + pad) / width_px
+    right = 1.0 - (max(n["right"] for n in need) + pad) / width_px
+    top = 1.0 - (need[0]["top"] + pad) / height_px
+    bottom = (need[-1]["bottom"] + pad) / height_px
+    out = {"left": left, "right": right, "top": top, "bottom": bottom}
+    n = grid.nrows
+    if n > 1:
+        gap = max(need[r]["bottom"] + need[r + 1]["top"] for r in range(n - 1)) + pad
+        mean_height = ((top - bottom) * height_px - (n - 1) * gap) / n
+        if mean_height <= 0:
+            raise _Unsupported("no room")
+        out["hspace"] = gap / mean_height
+    if not (0.0 < left < right < 1.0 and 0.0 < bottom < top < 1.0):
+        raise _Unsupported("no room")
+    return out
+
+
+def layout(fig):
+    """Set ``fig``'s margins as ``tight_layout`` would (:func:`tight_margins`), or call
+    ``tight_layout`` for a figure that function does not cover."""
+    margins = tight_margins(fig)
+    if margins is None:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(**margins)

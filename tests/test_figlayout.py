@@ -1,0 +1,74 @@
+"""cosim.figlayout: tight_layout's margins from text metrics, on the figures the package draws."""
+
+import matplotlib
+import numpy as np
+import pytest
+
+from cosim import figures
+from cosim.figlayout import layout, tight_margins
+
+WITHIN_PX = 3.0  # measured on a study's 60 figures: at most 2.6 px from tight_layout's
+
+
+def _against_tight_layout(fig):
+    ours = tight_margins(fig)
+    assert ours is not None
+    fig.tight_layout()
+    sp = fig.subplotpars
+    w, h = fig.get_size_inches() * fig.dpi
+    for key, size in (("left", w), ("right", w), ("top", h), ("bottom", h)):
+        assert abs(ours[key] - getattr(sp, key)) * size <= WITHIN_PX, (key, ours[key], getattr(sp, key))
+    if "hspace" in ours:
+        assert ours["hspace"] == pytest.approx(sp.hspace, abs=0.01)
+
+
+def _two_panels(kind, log=False, scale=1.0):
+    fig, (a1, a2) = figures.figure(kind)
+    t = np.logspace(-2, 2, 800) if log else np.linspace(0.0, 25.0, 2500)
+    draw = a1.semilogx if log else a1.plot
+    draw(t, scale * np.sin(t), "k--", label="reference (command)")
+    a1.set_ylabel("attitude change (deg)")
+    a1.set_title("Kp = 0.2043, TL = 0.388 s, TI = 0.100 s, J = 21.33 deg^2")
+    a1.legend(loc="best")
+    (a2.semilogx if log else a2.plot)(t, -1200.0 * np.abs(np.cos(t)), "C1")
+    a2.set_ylabel("pilot demand on theta_1s (deg)")
+    a2.set_xlabel("time (s)")
+    for ax in (a1, a2):
+        ax.grid(True, which="both", alpha=0.3)
+    if log:
+        figures.log_axes(a1, a2)
+    return fig
+
+
+@pytest.mark.parametrize("kind,log,scale", [("comparison", False, 1.0), ("comparison", False, 1234.5),
+                                            ("inverse", False, 0.01), ("bode", True, 20.0)])
+def test_the_margins_are_tight_layouts_within_three_pixels(kind, log, scale):
+    _against_tight_layout(_two_panels(kind, log, scale))
+
+
+def test_a_colorbar_beside_its_axes_is_laid_out_as_tight_layout_does():
+    fig, ax, cax, kw = figures.figure("landscape")
+    k, t = np.meshgrid(np.linspace(0.1, 0.3, 11), np.linspace(0.1, 0.6, 11))
+    cs = ax.contourf(k, t, np.log10(1.0 + 50 * k + t), levels=12)
+    fig.colorbar(cs, cax=cax, label="log10 cost J (deg^2)", **kw)
+    ax.set_xlabel("Kp (-)")
+    ax.set_ylabel("TL (s)")
+    ax.set_title("quick-hop L2 (pitch): cost over Kp, TL at TI = 0.100 s")
+    _against_tight_layout(fig)
+
+
+def test_what_it_does_not_cover_is_laid_out_by_tight_layout():
+    fig, ax = figures.subplots(figsize=(4, 3))
+    ax.plot([0.0, 1.0], [1e6, 1e6 + 1.0])  # an offset text above the axis
+    assert tight_margins(fig) is None
+    fig2, ax2 = figures.subplots(figsize=(4, 3))
+    ax2.plot([0, 1], [0, 1], label="a")
+    ax2.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))  # beside the axes
+    assert tight_margins(fig2) is None
+    fig3, ax3 = figures.subplots(figsize=(4, 3))
+    ax3.set_ylabel("y (deg$^2$)")  # math text
+    assert tight_margins(fig3) is None
+    layout(fig2)  # tight_layout's own: the legend then fits in the figure
+    fig2.canvas.draw()
+    assert ax2.get_legend().get_window_extent().x1 <= fig2.bbox.x1 + 1
+    assert matplotlib.rcParams["figure.subplot.left"] != fig2.subplotpars.left
