@@ -9,9 +9,9 @@ label), their sizes from the renderer's text metrics (kept per string, size and 
 a process measures ``0.5`` once). :func:`tight_margins` adds them up the way ``tight_layout``
 does (matplotlib 3.10, ``_tight_layout._auto_adjust_subplotpars``: a pad of 1.08 font sizes
 round the figure and between rows) for the figures made here: axes stacked in one column,
-each row one axes or one axes and its colorbar. Anything else (an offset text, labelled minor
-ticks, math text, a several-line label, another arrangement) is laid out by ``tight_layout``
-itself.
+each row one axes or one axes and its colorbar, a legend inside or beside its axes. Anything
+else (an offset text, labelled minor ticks, math text, a several-line label, text of the
+figure's own, another arrangement) is laid out by ``tight_layout`` itself.
 """
 
 from __future__ import annotations
@@ -80,9 +80,6 @@ def _overhang(ax, renderer, px_per_pt):
     from matplotlib import rcParams
 
     fig = ax.get_figure(root=True)
-    legend = ax.get_legend()
-    if legend is not None and legend.get_bbox_to_anchor() is not ax.bbox:
-        raise _Unsupported("a legend placed by bbox_to_anchor (perhaps outside the axes)")
     cell = ax.get_position(original=True).transformed(fig.transFigure)
     ax.apply_aspect()  # what the draw does first
     box = ax.get_position(original=False).transformed(fig.transFigure)
@@ -127,6 +124,13 @@ def _overhang(ax, renderer, px_per_pt):
             shown = [side]
         if shown:
             reach[shown[0]] = max(reach[shown[0]], across)
+    legend = ax.get_legend()
+    if legend is not None and legend.get_bbox_to_anchor() is not ax.bbox:
+        # placed by bbox_to_anchor (beside the axes, say): where it is drawn, measured
+        extent = legend.get_window_extent(renderer)
+        for side, far in (("left", box.x0 - extent.x0), ("right", extent.x1 - box.x1),
+                          ("bottom", box.y0 - extent.y0), ("top", extent.y1 - box.y1)):
+            reach[side] = max(reach[side], far)
     titles = [ax.get_title(loc) for loc in ("center", "left", "right")]
     if any(titles):
         # on its baseline, titlepad above the axes: its descent hangs into the pad

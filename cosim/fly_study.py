@@ -113,6 +113,7 @@ def figures(out_dir, records):
     """fly_<mte>.png per MTE: each level's attitude on the nonlinear aircraft against its
     reference, and the distance from the desired path, for both estimates; the names written."""
     from cosim.axes import AXES
+    from cosim.figlayout import layout
     from cosim.figures import log_axes, save_png, subplots
 
     out = Path(out_dir)
@@ -142,7 +143,7 @@ def figures(out_dir, records):
         a2.set_yscale("symlog", linthresh=1.0)
         log_axes(a2)
         a2.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="x-small")
-        fig.tight_layout()
+        layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
         name = f"fly_{mte}.png"
         save_png(fig, out / name)
         names.append(name)

@@ -18,8 +18,12 @@ def _against_tight_layout(fig):
     w, h = fig.get_size_inches() * fig.dpi
     for key, size in (("left", w), ("right", w), ("top", h), ("bottom", h)):
         assert abs(ours[key] - getattr(sp, key)) * size <= WITHIN_PX, (key, ours[key], getattr(sp, key))
-    if "hspace" in ours:
-        assert ours["hspace"] == pytest.approx(sp.hspace, abs=0.01)
+    if "hspace" in ours:  # the gap between rows (pixels)
+        n = len(fig.axes)
+
+        def gap(top, bottom, hspace):
+            return hspace * (top - bottom) * h / (n + hspace * (n - 1))
+        assert abs(gap(ours["top"], ours["bottom"], ours["hspace"]) - gap(sp.top, sp.bottom, sp.hspace)) <= WITHIN_PX
 
 
 def _two_panels(kind, log=False, scale=1.0):
@@ -57,18 +61,36 @@ def test_a_colorbar_beside_its_axes_is_laid_out_as_tight_layout_does():
     _against_tight_layout(fig)
 
 
+def test_a_legend_beside_its_axes_and_a_symlog_axis_are_laid_out_as_tight_layout_does():
+    # cosim.fly_study's figure
+    fig, (a1, a2) = figures.subplots(2, 1, figsize=(10, 7))
+    t = np.linspace(0.0, 30.0, 1500)
+    for level in (1, 2, 3):
+        a1.plot(t, level * np.sin(t), label=f"level {level}, tracking pilot")
+        a2.plot(t, 10.0 ** level * np.abs(np.sin(t)), label=f"level {level}, tracking pilot")
+    a1.set_title("side-step: the fitted pilots on the nonlinear aircraft (solid tracking, dashed margin)")
+    a1.set_xlabel("time (s)")
+    a1.set_ylabel("phi change (deg)")
+    a2.set_xlabel("time (s)")
+    a2.set_ylabel("distance from the desired path (m)")
+    a2.set_yscale("symlog", linthresh=1.0)
+    figures.log_axes(a2)
+    for ax in (a1, a2):
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="x-small")
+    _against_tight_layout(fig)
+
+
 def test_what_it_does_not_cover_is_laid_out_by_tight_layout():
     fig, ax = figures.subplots(figsize=(4, 3))
     ax.plot([0.0, 1.0], [1e6, 1e6 + 1.0])  # an offset text above the axis
     assert tight_margins(fig) is None
     fig2, ax2 = figures.subplots(figsize=(4, 3))
     ax2.plot([0, 1], [0, 1], label="a")
-    ax2.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))  # beside the axes
+    ax2.set_ylabel("y (deg$^2$)")  # math text
     assert tight_margins(fig2) is None
-    fig3, ax3 = figures.subplots(figsize=(4, 3))
-    ax3.set_ylabel("y (deg$^2$)")  # math text
+    fig3, (a3, b3) = figures.subplots(1, 2, figsize=(4, 3))  # side by side
     assert tight_margins(fig3) is None
-    layout(fig2)  # tight_layout's own: the legend then fits in the figure
+    layout(fig2)  # tight_layout's own
     fig2.canvas.draw()
-    assert ax2.get_legend().get_window_extent().x1 <= fig2.bbox.x1 + 1
     assert matplotlib.rcParams["figure.subplot.left"] != fig2.subplotpars.left
+    assert ax2.yaxis.label.get_window_extent().x0 >= 0
