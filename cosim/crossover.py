@@ -175,7 +175,7 @@ def bode_phase_deg(analysis):
 def plot_bode(analysis, path, title=""):
     """Bode plot of the open loop with the crossover marked."""
     from cosim.figlayout import layout
-    from cosim.figures import figure, log_axes, save_png, thin
+    from cosim.figures import figure, log_axes, release, save_png, thin
 
     w, L = analysis["omega_rad_s"], analysis["L"]
     fig, (a1, a2) = figure("bode")
@@ -196,3 +196,4 @@ def plot_bode(analysis, path, title=""):
     log_axes(a1, a2)
     layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, path)
+    release(fig)  # for the next figure of its kind in this process

@@ -21,20 +21,21 @@ the cheap way, with the same content:
   that forks workers, so that each does not pay it again; and it makes, ahead, the figures a
   study case draws (:data:`KINDS`: their figure, axes and a dozen ticks an axis, about a third
   of a figure's cost), which each forked case then takes (:func:`figure`) instead of making
-  its own. A figure is taken once: a process that draws more of a kind makes them afresh, the
-  same way.
+  its own; a figure saved is given back (:func:`release`), emptied, for the next case the same
+  worker process runs.
 """
 
 from __future__ import annotations
 
 import os
 import struct
+import weakref
 import zlib
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["subplots", "figure", "save_png", "thin", "png_bytes", "log_axes", "power_label", "preload", "make_ahead", "KINDS", "THIN_COLUMNS"]
+__all__ = ["subplots", "figure", "save_png", "thin", "png_bytes", "log_axes", "power_label", "release", "discard", "preload", "make_ahead", "KINDS", "THIN_COLUMNS"]
 
 # matplotlib settings of every figure made here (see the module docstring)
 _RC = {"axes.titley": 1.0}
@@ -76,6 +77,7 @@ KINDS = {
 _READY_TICKS = 12
 
 _POOL = {}
+_MADE = weakref.WeakKeyDictionary()  # a figure of figure(): its kind and what figure() gave, for release()
 
 
 def _make(kind):
@@ -93,7 +95,8 @@ def _make(kind):
 
 
 def figure(kind):
-    """A new figure of :data:`KINDS` ``kind``: one :func:`preload` made, or a fresh one alike.
+    """A new figure of :data:`KINDS` ``kind``: one :func:`preload` made or :func:`release`
+    gave back, or a fresh one alike.
 
     Returns
     -------
@@ -103,7 +106,44 @@ def figure(kind):
         ``figure.colorbar(mappable, cax=colorbar_axes, **colorbar_kwargs)``.
     """
     ready = _POOL.get(kind)
-    return ready.pop() if ready else _make(kind)
+    made = ready.pop() if ready else _make(kind)
+    _MADE[made[0]] = (kind, made)
+    return made
+
+
+def release(fig):
+    """Give back a figure of :func:`figure` once it is saved: its axes are emptied (every
+    line, collection, patch, text and legend removed, titles and axis labels blank, the
+    colour cycle, the autoscaling and the margins from the start) and the next :func:`figure` of its kind
+    in this process draws on it, its axes, ticks and renderer already made. A kind whose
+    figure has a colorbar is not kept (the colorbar's own artists), nor a figure not of
+    :func:`figure`."""
+    kind, made = _MADE.pop(fig, (None, None))
+    if kind is None or KINDS[kind].get("colorbar"):
+        return
+    for ax in fig.axes:
+        for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images, *ax.artists, *ax.tables]:
+            artist.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        for loc in ("center", "left", "right"):
+            ax.set_title("", loc=loc)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        ax.set_prop_cycle(None)
+        ax.relim()
+        ax.set_autoscale_on(True)
+    # the margins a new figure has: a layout starts from them (cosim.figlayout measures there)
+    import matplotlib
+
+    fig.subplots_adjust(**{k: matplotlib.rcParams[f"figure.subplot.{k}"]
+                           for k in ("left", "right", "bottom", "top", "wspace", "hspace")})
+    _POOL.setdefault(kind, []).append(made)
+
+
+def discard():
+    """Forget the figures kept for :func:`figure` (made ahead or given back)."""
+    _POOL.clear()
 
 
 def save_png(fig, path, dpi=None):

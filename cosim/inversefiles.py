@@ -16,7 +16,7 @@ __all__ = ["plot", "write"]
 def plot(res: InverseResult, file) -> None:
     """PNG of attitudes (deg) and controls (deg) against time."""
     from cosim.figlayout import layout
-    from cosim.figures import figure, save_png
+    from cosim.figures import figure, release, save_png
 
     fig, axes = figure("inverse")
     for c in ("phi", "theta", "psi"):
@@ -33,6 +33,7 @@ def plot(res: InverseResult, file) -> None:
         ax.legend(loc="best", fontsize="small")
     layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, file)
+    release(fig)  # for the next figure of its kind in this process
 
 
 def write(res: InverseResult, out_dir) -> list:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from cosim.columns import FIT_FILES, SIMULATE_FILES, columns_entry
 from cosim.figlayout import layout
-from cosim.figures import figure, save_png, thin
+from cosim.figures import figure, release, save_png, thin
 from cosim.units import DEG_PER_RAD
 
 __all__ = ["write_fit", "write_simulation", "write_history", "plot_comparison", "summary_table", "atomic_write_text",
@@ -79,6 +79,7 @@ def plot_comparison(history, path, title="", measured=None, control=""):
     ax2.grid(True, alpha=0.3)
     layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, path)
+    release(fig)  # for the next figure of its kind in this process
 
 
 def write_fit(result, out_dir, fmu, reference_name, extra=None, measured=None, control=""):

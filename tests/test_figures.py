@@ -127,3 +127,49 @@ def test_the_landscape_kind_has_the_colorbar_figure_colorbar_makes():
     ref.colorbar(cs, ax=rax, label="log10 cost")
     ref.tight_layout()
     assert np.array_equal(_pixels(fig), _pixels(ref))
+
+
+def _draw_other(fig, a1, a2, log=False):
+    t = np.linspace(0.1, 90.0, 500)
+    for k in range(3):
+        (a1.semilogx if log else a1.plot)(t, k * np.cos(t) * 1000.0, label=f"line {k}")
+        (a2.semilogx if log else a2.plot)(t, -t, "r:")
+    a1.axvline(3.0, color="C3", ls="--")
+    a1.set_title("another title, longer than the first one")
+    a1.legend(loc="upper right")
+    a1.set_ylabel("other (unit)")
+    a2.set_xlabel("other x")
+    fig.tight_layout()
+
+
+@pytest.mark.parametrize("kind", ["comparison", "bode", "inverse"])
+def test_a_figure_given_back_draws_the_pixels_of_a_fresh_one(kind, tmp_path):
+    from cosim import figures
+
+    log = kind == "bode"
+    figures.discard()
+    fresh = figures.figure(kind)
+    _draw_two_panels(*fresh[:1], *fresh[1], log=log)
+    want = _pixels(fresh[0])
+    used = figures.figure(kind)
+    _draw_other(used[0], *used[1], log=log)
+    save_png(used[0], tmp_path / "other.png")
+    figures.release(used[0])
+    again = figures.figure(kind)
+    assert again[0] is used[0]  # the same figure, emptied
+    assert not again[1][0].lines and again[1][0].get_legend() is None and again[1][0].get_title() == ""
+    _draw_two_panels(again[0], *again[1], log=log)
+    assert np.array_equal(_pixels(again[0]), want)
+    figures.discard()
+
+
+def test_a_colorbar_figure_is_not_given_back():
+    from cosim import figures
+
+    figures.discard()
+    fig = figures.figure("landscape")[0]
+    figures.release(fig)
+    assert figures.figure("landscape")[0] is not fig
+    other = subplots(2, 1, **{k: v for k, v in figures.KINDS["comparison"]["args"].items() if k not in ("nrows", "ncols")})[0]
+    figures.release(other)  # not one of figure(): not kept
+    assert figures.figure("comparison")[0] is not other
