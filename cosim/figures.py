@@ -11,22 +11,31 @@ the cheap way, with the same content:
 - a log axis labels its decades as plain text (``10⁻¹``, not math text parsed in every
   figure) and has minor ticks (and grid lines) at 2 and 5 of each decade only
   (:func:`log_axes`): each tick is a handful of artists to make and lay out;
-- a PNG is the drawn canvas without its (opaque) alpha channel, compressed fast (zlib level 1):
-  the same pixels, a file about 10 % larger, written in half the time;
+- a PNG is the drawn canvas without its (opaque) alpha channel, its rows unfiltered and
+  compressed fast (zlib level 1, :func:`png_bytes`): the same pixels, a file about 15 % larger
+  than matplotlib's (measured on a study's 60 figures), written in about a quarter of its time
+  and a third of PIL's at level 1;
 - a line with far more points than the picture has pixel columns is drawn from its extremes
   per column (:func:`thin`), which is what the raster shows;
 - :func:`preload` readies matplotlib (fonts, text layout, the math text parser) in a process
-  that forks workers, so that each does not pay it again.
+  that forks workers, so that each does not pay it again; and it makes, ahead, the figures a
+  study case draws (:data:`KINDS`: their figure, axes and a dozen ticks an axis, about a third
+  of a figure's cost), which each forked case then takes (:func:`figure`) instead of making
+  its own; a figure saved is given back (:func:`release`), emptied, for the next case the same
+  worker process runs.
 """
 
 from __future__ import annotations
 
 import os
+import struct
+import weakref
+import zlib
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["subplots", "save_png", "thin", "log_axes", "power_label", "preload", "THIN_COLUMNS"]
+__all__ = ["subplots", "figure", "save_png", "thin", "png_bytes", "log_axes", "power_label", "release", "discard", "preload", "make_ahead", "KINDS", "THIN_COLUMNS"]
 
 # matplotlib settings of every figure made here (see the module docstring)
 _RC = {"axes.titley": 1.0}
@@ -53,12 +62,96 @@ def subplots(nrows=1, ncols=1, dpi=110, **kwargs):
         return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
+#: The figures a study case draws, by name: :func:`subplots`' arguments, ``colorbar`` (an axes
+#: beside the last one, where ``Figure.colorbar(ax=...)`` would put it) and how many a case
+#: draws (:func:`preload` makes that many ahead).
+KINDS = {
+    "comparison": dict(args=dict(nrows=2, ncols=1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]}),
+                       count=2),  # the tracking and the margin estimate
+    "bode": dict(args=dict(nrows=2, ncols=1, figsize=(7, 6), dpi=100, sharex=True), count=1),
+    "inverse": dict(args=dict(nrows=2, ncols=1, figsize=(8, 6), sharex=True), count=1),
+    "landscape": dict(args=dict(figsize=(7, 5.5)), colorbar=True, count=1),
+}
+
+#: Ticks made ahead on each axis of a figure made by :func:`preload` (an axis draws about 6-10).
+_READY_TICKS = 12
+
+_POOL = {}
+_MADE = weakref.WeakKeyDictionary()  # a figure of figure(): its kind and what figure() gave, for release()
+
+
+def _make(kind):
+    spec = KINDS[kind]
+    fig, axes = subplots(**spec["args"])
+    if not spec.get("colorbar"):
+        return fig, axes
+    from matplotlib.colorbar import make_axes_gridspec
+
+    # what Figure.colorbar(mappable, ax=axes) does to make its axes (matplotlib 3.10)
+    cax, colorbar_kw = make_axes_gridspec(axes)
+    fig.sca(axes)
+    cax.grid(visible=False, which="both", axis="both")
+    return fig, axes, cax, colorbar_kw
+
+
+def figure(kind):
+    """A new figure of :data:`KINDS` ``kind``: one :func:`preload` made or :func:`release`
+    gave back, or a fresh one alike.
+
+    Returns
+    -------
+    tuple
+        ``(figure, axes)`` as :func:`subplots` returns them; with a colorbar,
+        ``(figure, axes, colorbar_axes, colorbar_kwargs)``, the last two for
+        ``figure.colorbar(mappable, cax=colorbar_axes, **colorbar_kwargs)``.
+    """
+    ready = _POOL.get(kind)
+    made = ready.pop() if ready else _make(kind)
+    _MADE[made[0]] = (kind, made)
+    return made
+
+
+def release(fig):
+    """Give back a figure of :func:`figure` once it is saved: its axes are emptied (every
+    line, collection, patch, text and legend removed, titles and axis labels blank, the
+    colour cycle, the autoscaling and the margins from the start) and the next :func:`figure` of its kind
+    in this process draws on it, its axes, ticks and renderer already made. A kind whose
+    figure has a colorbar is not kept (the colorbar's own artists), nor a figure not of
+    :func:`figure`."""
+    kind, made = _MADE.pop(fig, (None, None))
+    if kind is None or KINDS[kind].get("colorbar"):
+        return
+    for ax in fig.axes:
+        for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images, *ax.artists, *ax.tables]:
+            artist.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        for loc in ("center", "left", "right"):
+            ax.set_title("", loc=loc)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        ax.set_prop_cycle(None)
+        ax.relim()
+        ax.set_autoscale_on(True)
+    # the margins a new figure has: a layout starts from them (cosim.figlayout measures there)
+    import matplotlib
+
+    fig.subplots_adjust(**{k: matplotlib.rcParams[f"figure.subplot.{k}"]
+                           for k in ("left", "right", "bottom", "top", "wspace", "hspace")})
+    _POOL.setdefault(kind, []).append(made)
+
+
+def discard():
+    """Forget the figures kept for :func:`figure` (made ahead or given back)."""
+    _POOL.clear()
+
+
 def save_png(fig, path, dpi=None):
     """Draw ``fig`` at ``dpi`` (default: the figure's, :func:`subplots`) and save it as a PNG
     to ``path`` (a temporary file, then an atomic rename).
 
     The pixels are those of ``fig.savefig(path, dpi=dpi)`` (a figure's background is opaque);
-    the file holds them as RGB, compressed at zlib level 1.
+    the file holds them as RGB (:func:`png_bytes`).
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp.png")
@@ -67,15 +160,54 @@ def save_png(fig, path, dpi=None):
 
 
 def _write_png(fig, file, dpi=None):
-    from PIL import Image
-
     dpi = fig.get_dpi() if dpi is None else dpi
     if dpi != fig.get_dpi():
         fig.set_dpi(dpi)
     canvas = fig.canvas
     canvas.draw()
-    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-    image.convert("RGB").save(file, format="png", compress_level=1, dpi=(dpi, dpi))
+    width, height = canvas.get_width_height()
+    rgba = np.asarray(canvas.buffer_rgba()).reshape(height, width, 4)
+    data = png_bytes(rgba[..., :3], dpi)
+    if hasattr(file, "write"):
+        file.write(data)
+    else:
+        Path(file).write_bytes(data)
+
+
+def _chunk(kind, body):
+    return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+
+def png_bytes(rgb, dpi):
+    """A PNG file (bytes) of the image ``rgb`` (height, width, 3; uint8) at ``dpi``.
+
+    Each row is stored unfiltered (PNG filter type 0) and the whole compressed by zlib at level
+    1: a drawn figure's rows are long runs of one colour, which zlib finds as well without the
+    per-row filter search PIL makes (measured on a study's 60 figures: a third of PIL's time at
+    level 1, 4 ms a figure, for a file 5 % larger). The pixels are those given, as any PNG reader reads them (PNG specification,
+    ISO/IEC 15948: IHDR, pHYs in pixels per metre, IDAT, IEND).
+
+    Examples
+    --------
+    >>> import io
+    >>> from PIL import Image
+    >>> rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
+    >>> back = Image.open(io.BytesIO(png_bytes(rgb, 110)))
+    >>> bool(np.array_equal(np.asarray(back), rgb)), back.mode, round(back.info["dpi"][0])
+    (True, 'RGB', 110)
+    """
+    rgb = np.asarray(rgb, dtype=np.uint8)
+    height, width = rgb.shape[:2]
+    rows = np.zeros((height, 1 + 3 * width), dtype=np.uint8)  # the leading 0 of a row: no filter
+    rows[:, 1:] = rgb.reshape(height, 3 * width)
+    per_metre = int(dpi / 0.0254 + 0.5)
+    return b"".join([
+        b"\x89PNG\r\n\x1a\n",
+        _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)),  # 8-bit RGB
+        _chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+        _chunk(b"IDAT", zlib.compress(rows.data, 1)),
+        _chunk(b"IEND", b""),
+    ])
 
 
 def log_axes(*axes):
@@ -165,8 +297,9 @@ def thin(x, y, columns=THIN_COLUMNS):
 
 def preload():
     """Import matplotlib's figure and ready what its first figure in a process otherwise
-    readies (font lookup and loading, text layout, the math text parser, PNG writing), for a
-    process that then forks workers which draw (:func:`cosim.study.preload`)."""
+    readies (font lookup and loading, text layout, the math text parser, PNG writing), and make
+    the figures of :data:`KINDS` ahead (:func:`figure`), for a process that then forks workers
+    which draw (:func:`cosim.study.preload`)."""
     import io
 
     # one small figure: the font files, their lookup and the PNG writer are shared by every size
@@ -178,3 +311,17 @@ def preload():
     a2.set_ylabel("y (deg$^2$)")
     log_axes(a1)
     _write_png(fig, io.BytesIO())
+    make_ahead()
+
+
+def make_ahead():
+    """Make the figures of :data:`KINDS` a case draws, for :func:`figure` to hand out: as many
+    of each as a case draws, each axis with a dozen ticks made (those an axis draws)."""
+    for kind, spec in KINDS.items():
+        ready = _POOL.setdefault(kind, [])
+        while len(ready) < spec["count"]:
+            made = _make(kind)
+            for ax in made[0].axes:
+                ax.xaxis.get_major_ticks(_READY_TICKS)
+                ax.yaxis.get_major_ticks(_READY_TICKS)
+            ready.append(made)

@@ -15,9 +15,10 @@ __all__ = ["plot", "write"]
 
 def plot(res: InverseResult, file) -> None:
     """PNG of attitudes (deg) and controls (deg) against time."""
-    from cosim.figures import save_png, subplots
+    from cosim.figlayout import layout
+    from cosim.figures import figure, release, save_png
 
-    fig, axes = subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, axes = figure("inverse")
     for c in ("phi", "theta", "psi"):
         axes[0].plot(res.time_s, np.degrees(getattr(res, c)), label=c)
     axes[0].set_ylabel("attitude (deg)")
@@ -30,8 +31,9 @@ def plot(res: InverseResult, file) -> None:
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
-    fig.tight_layout()
+    layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, file)
+    release(fig)  # for the next figure of its kind in this process
 
 
 def write(res: InverseResult, out_dir) -> list:
