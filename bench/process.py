@@ -141,14 +141,23 @@ def fit_process_vs_library(fmu, repeats=3):
 
 def study_process():
     """``cosim study`` of all 12 cases as one process (wall s): first with an empty object
-    cache (:mod:`cosim.fmubuild.compiler`: every plant FMU compiled, as on a fresh machine), the
-    goal's figure, then again with the objects that run left."""
+    cache (:mod:`cosim.fmubuild.compiler`: every plant FMU compiled from nothing), the goal's
+    figure, then again with the objects that run left; and, with another empty cache, after
+    ``cosim build-fmus`` (what ``make fmus`` does when a machine is set up), which leaves the
+    objects a plant of each order shares (its wrapper and ODE), so that the study compiles
+    each case's own small unit only."""
     with tempfile.TemporaryDirectory(prefix="cosim-bench-study-") as tmp:
         env = {"COSIM_OBJECT_CACHE": str(Path(tmp) / "objects")}
         argv = [sys.executable, "-m", "cosim", "study", "--out", str(Path(tmp) / "study"), "--overwrite"]
         wall = best_wall(argv, 1, cwd=tmp, env=env)
         warm = best_wall(argv, 1, cwd=tmp, env=env)
-    return {"wall_s": wall, "wall_s_object_cache_warm": warm, "cases": 12, "goal_s": STUDY_GOAL_S,
-            "goal_met": wall <= STUDY_GOAL_S,
-            "how": "one run of `cosim study --out DIR` (every core) with an empty object cache, then one more "
-                   "with the cache it filled"}
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-study-") as tmp:
+        env = {"COSIM_OBJECT_CACHE": str(Path(tmp) / "objects")}
+        best_wall([sys.executable, "-m", "cosim", "build-fmus", "--out", str(Path(tmp) / "fmus")], 1, cwd=tmp, env=env)
+        argv = [sys.executable, "-m", "cosim", "study", "--out", str(Path(tmp) / "study"), "--overwrite"]
+        set_up = best_wall(argv, 1, cwd=tmp, env=env)
+    return {"wall_s": wall, "wall_s_object_cache_warm": warm, "wall_s_after_build_fmus": set_up, "cases": 12,
+            "goal_s": STUDY_GOAL_S, "goal_met": wall <= STUDY_GOAL_S,
+            "how": "one run of `cosim study --out DIR` (every core) with an empty object cache (the goal's figure), "
+                   "then one more with the cache it filled; and one with another empty cache after "
+                   "`cosim build-fmus` into a temporary folder"}
