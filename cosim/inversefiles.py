@@ -41,12 +41,13 @@ def write(res: InverseResult, out_dir) -> list:
     ``inverse.json`` (summary: step, convergence, trim, errors) into ``out_dir``."""
     import json
 
+    from cosim.csvfile import write_frame
     from cosim.ripple import ripple_measures
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "inverse.csv", out / "inverse.png", out / "inverse.json"]
-    res.frame().to_csv(files[0], index=False, float_format="%.9g")
+    write_frame(res.frame(), files[0], "%.9g")  # pandas' bytes, without its per-value formatting
     plot(res, files[1])
     meta = {
         "mte": res.name, "level": res.level, "axis": res.axis, "step_s": res.step_s,

@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 from cosim.columns import FIT_FILES, SIMULATE_FILES, columns_entry
+from cosim.csvfile import write_frame
 from cosim.figlayout import layout
 from cosim.figures import figure, release, save_png, thin
 from cosim.units import DEG_PER_RAD
@@ -51,7 +52,7 @@ def write_history(history, path, measured=None):
     frame = history.to_frame()
     if measured is not None:
         frame["measured"] = measured.sample(history.time_s) * DEG_PER_RAD
-    frame.to_csv(tmp, index=False, float_format="%.10g")
+    write_frame(frame, tmp, "%.10g")  # pandas' bytes, without its per-value formatting
     os.replace(tmp, path)
 
 
