@@ -50,16 +50,17 @@ def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
         ``Kp``, ``TL`` (the axes), the phase margin (deg) and the largest real part (1/s; None
         without plant data), the last two of shape ``(points, points)``, TL along the first axis.
     """
-    from cosim.margins_grid import pilot_loop_max_real_grid, pilot_margins_grid
+    from cosim.margins_grid import pilot_loop_max_real_grid, slice_phase_margins
 
     (k0, k1), (l0, l1) = bounds.as_list()[:2]
     fk, fl = np.linspace(k0, k1, points), np.linspace(l0, l1, points)
-    K, T = np.meshgrid(fk, fl)
-    m = pilot_margins_grid(plant_response, K, T, TI_s, pilot.tau_s, pilot.TN_s)
+    # the figure draws phase margins only: no gain margins, and the slice's shared lag factored out
+    pm, crossover = slice_phase_margins(plant_response, fk, fl, TI_s, pilot.tau_s, pilot.TN_s)
     worst = None
     if plant_response.record is not None:
-        worst = pilot_loop_max_real_grid(plant_response, K, T, TI_s, pilot.tau_s, pilot.TN_s, m["crossover_rad_s"])
-    return fk, fl, m["phase_margin_deg"], worst
+        K, T = np.meshgrid(fk, fl)
+        worst = pilot_loop_max_real_grid(plant_response, K, T, TI_s, pilot.tau_s, pilot.TN_s, crossover)
+    return fk, fl, pm, worst
 
 
 def write(plant_spec, reference, options, bounds, plant_response, tracking, margin, path, title="", points=11):

@@ -40,7 +40,7 @@ from cosim.margins import unwrap_phase
 from cosim.pilot_poles import PLANT_POLE_RADIUS, STABILITY_PADE_ORDER, UNMOVED_RADIUS, pade
 from cosim.units import DEG_PER_RAD
 
-__all__ = ["margins_of_rows", "loop_rows", "pilot_margins_grid", "pilot_loop_max_real_grid", "loop_poles_grid", "CHUNK"]
+__all__ = ["margins_of_rows", "loop_rows", "pilot_margins_grid", "slice_phase_margins", "pilot_loop_max_real_grid", "loop_poles_grid", "CHUNK"]
 
 #: Pilots per block of the frequency-domain arrays (1200 frequencies each): about 1.2 MB a block, inside the cache.
 CHUNK = 64
@@ -81,6 +81,24 @@ def _where_rows(mask):
     return np.divmod(np.flatnonzero(mask), mask.shape[1])
 
 
+def _phase_margins(lw, lm, phase, phase_row, pm_out, wc_out):
+    """The phase margin and gain crossover of each row of ``ln |L|`` (``lm``) into ``pm_out`` and
+    ``wc_out`` (left alone where a row has no crossover); row ``r``'s phase is ``phase[r]``, or
+    ``phase[phase_row[r]]`` when rows share one (:func:`slice_phase_margins`)."""
+    # gain crossovers: |L| falling through 1
+    r, i = _where_rows((lm[:, :-1] >= 0.0) & (lm[:, 1:] < 0.0))
+    a, b = lm[r, i], lm[r, i + 1]
+    f = a / (a - b)
+    q = r if phase_row is None else phase_row[r]
+    ph = phase[q, i] + f * (phase[q, i + 1] - phase[q, i])
+    pm = (ph * DEG_PER_RAD + 180.0 + 180.0) % 360.0 - 180.0
+    pm = np.where(pm == -180.0, 180.0, pm)
+    first, has = _first_smallest(r, pm, lm.shape[0])
+    pm_out[has] = pm[first]
+    j = i[first]
+    wc_out[has] = _exp(lw[j] + f[first] * (lw[j + 1] - lw[j]))
+
+
 def margins_of_rows(log_omega, L):
     """:func:`loop_margins` of each row of ``L`` (n, m) on one grid (``ln omega``, m values).
 
@@ -101,17 +119,7 @@ def margins_of_rows(log_omega, L):
     n = L.shape[0]
     out = {k: np.full(n, math.nan) for k in ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB",
                                                 "phase_crossover_rad_s")}
-    # gain crossovers: |L| falling through 1
-    r, i = _where_rows((lm[:, :-1] >= 0.0) & (lm[:, 1:] < 0.0))
-    a, b = lm[r, i], lm[r, i + 1]
-    f = a / (a - b)
-    ph = phase[r, i] + f * (phase[r, i + 1] - phase[r, i])
-    pm = (ph * DEG_PER_RAD + 180.0 + 180.0) % 360.0 - 180.0
-    pm = np.where(pm == -180.0, 180.0, pm)
-    first, has = _first_smallest(r, pm, n)
-    out["phase_margin_deg"][has] = pm[first]
-    j = i[first]
-    out["crossover_rad_s"][has] = _exp(lw[j] + f[first] * (lw[j + 1] - lw[j]))
+    _phase_margins(lw, lm, phase, None, out["phase_margin_deg"], out["crossover_rad_s"])
     # phase crossovers: angle + pi through a multiple of 2 pi, where |L| < 1
     k = np.floor((phase + math.pi) / (2.0 * math.pi))
     r, i = _where_rows(k[:, :-1] != k[:, 1:])
@@ -180,6 +188,67 @@ def pilot_margins_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
     return {k: v.reshape(shape) for k, v in out.items()}
 
 
+#: The largest step (rad) of a slice's phase between neighbouring frequencies that
+#: :func:`slice_phase_margins` takes: well inside the pi at which an unwrap would read the step
+#: otherwise, so that its continuous phase is the point function's to rounding.
+SLICE_PHASE_STEP = 3.0
+
+
+def slice_phase_margins(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
+    """Phase margins and gain crossovers of a grid of pilots that share their lag: a
+    landscape's slice (:func:`cosim.landscape.stability_grid`).
+
+    With one ``TI`` the loop factors as ``L = Kp (1 + TL s) C(s)``, ``C`` the same for every
+    pilot, so that ``ln |L| = ln Kp + ln |1 + TL s| + ln |C|`` and the continuous phase of ``L``
+    is ``atan(TL omega)`` plus that of ``C``, whatever ``Kp`` (positive): the magnitudes, angles
+    and unwrapping that :func:`pilot_margins_grid` takes for each of the ``len(Kp) len(TL)``
+    pilots are taken here for ``C`` once and for each ``TL``. The crossings are then found and
+    interpolated as there (:func:`margins_of_rows`); the values are the point function's to
+    rounding (a logarithm of a product is the sum of logarithms to an ulp or two: about 1e-13
+    deg in a phase margin), not bit for bit. A grid this does not cover (a ``Kp`` not positive,
+    a phase that steps by more than :data:`SLICE_PHASE_STEP` between frequencies) is left to
+    :func:`pilot_margins_grid`.
+
+    Parameters
+    ----------
+    plant_response : cosim.margins.PlantResponse
+    Kp, TL_s : array_like
+        The gains (-) and leads (s) of the grid's columns and rows (1-D).
+    TI_s, tau_s, TN_s : float
+        The lag, delay and neuromuscular lag (s) of every pilot.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        ``phase_margin_deg`` and ``crossover_rad_s``, shape ``(len(TL_s), len(Kp))`` (TL along
+        the first axis, as a ``meshgrid(Kp, TL_s)``), NaN where there is no gain crossover.
+    """
+    kp, tl = (np.asarray(v, dtype=float).ravel() for v in (Kp, TL_s))
+    ti = float(TI_s)
+    delay, lag = plant_response.pilot_fixed_factors(tau_s, TN_s)
+    s = plant_response.s
+    C = 1 / (1 + ti * s) * delay / lag * plant_response.response
+    lead = 1 + tl[:, None] * s
+    phase = np.arctan2(lead.imag, lead.real) + unwrap_phase(np.arctan2(C.imag, C.real))
+    # the point function's branch: its unwrapped phase starts in (-pi, pi]
+    phase -= 2.0 * math.pi * np.ceil((phase[:, :1] - math.pi) / (2.0 * math.pi))
+    if not ((kp > 0.0).all() and (np.abs(np.diff(phase, axis=1)) < SLICE_PHASE_STEP).all()):
+        K, T = np.meshgrid(kp, tl)
+        m = pilot_margins_grid(plant_response, K, T, ti, tau_s, TN_s)
+        return m["phase_margin_deg"], m["crossover_rad_s"]
+    row = np.log(np.abs(lead)) + np.log(np.abs(C))
+    n = kp.size
+    pm, wc = np.full(tl.size * n, math.nan), np.full(tl.size * n, math.nan)
+    step = max(1, CHUNK // max(n, 1))  # rows of TL a block, about CHUNK pilots
+    for a in range(0, tl.size, step):
+        rows = row[a:a + step]
+        lm = (rows[:, None, :] + np.log(kp)[None, :, None]).reshape(rows.shape[0] * n, -1)
+        which = np.repeat(np.arange(a, a + rows.shape[0]), n)
+        _phase_margins(plant_response.log_omega, lm, phase, which, pm[a * n:(a + rows.shape[0]) * n],
+                       wc[a * n:(a + rows.shape[0]) * n])
+    return pm.reshape(tl.size, n), wc.reshape(tl.size, n)
+
+
 def _conv(a, b):
     """Row-wise polynomial products of (n, p) and (n, q) coefficient arrays (highest power first)."""
     n, p = a.shape
@@ -191,11 +260,11 @@ def _conv(a, b):
 
 
 def _horner(c, s):
-    """Polynomials (rows of ``c``, highest power first) at the points ``s`` (n, r)."""
+    """Polynomials (rows of ``c``, highest power first) each at its point of ``s`` (1-D, one a row)."""
     v = np.zeros_like(s)
     for k in range(c.shape[1]):
         np.multiply(v, s, out=v)
-        np.add(v, c[:, k:k + 1], out=v)
+        np.add(v, c[:, k], out=v)
     return v
 
 
@@ -232,18 +301,30 @@ def loop_poles_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, pade_order=STAB
     roots = np.linalg.eigvals(comp).astype(complex)
     if tau_s <= 0.0:
         return roots
-    dD, dN = _derivative(D), _derivative(N)
-    keep = np.abs(tau_s * roots) < 0.5 * pade_order
-    s = np.where(keep, roots, 0.0)
+    # Newton's iteration on the exact f for the roots near enough to be refined, each with its
+    # pilot's coefficients, as one flat array: a root whose step has fallen to the point
+    # function's stopping test (it converges quadratically: two or three steps from the Pade
+    # roots) is left where it is and the others go on, six steps at most as there
+    row, col = np.nonzero(np.abs(tau_s * roots) < 0.5 * pade_order)
+    coef = [np.asfortranarray(c[row]) for c in (D, N, _derivative(D), _derivative(N))]
+    s = roots[row, col]
+    active = np.arange(s.size)
     for _ in range(6):
-        e = np.exp(-tau_s * s)
-        Nv = _horner(N, s)
-        f = _horner(D, s) + Nv * e
-        step = f / (_horner(dD, s) + e * (_horner(dN, s) - tau_s * Nv))
-        s = s - np.where(keep, step, 0.0)
-    Dv, Nv = _horner(D, s), _horner(N, s) * np.exp(-tau_s * s)
-    ok = keep & (np.abs(Dv + Nv) <= 1e-10 * (np.abs(Dv) + np.abs(Nv)))
-    return np.where(ok, s, roots)
+        z = s[active]
+        Dc, Nc, dDc, dNc = (c[active] for c in coef) if active.size < s.size else coef
+        e = np.exp(-tau_s * z)
+        Nv = _horner(Nc, z)
+        step = (_horner(Dc, z) + Nv * e) / (_horner(dDc, z) + e * (_horner(dNc, z) - tau_s * Nv))
+        z = z - step
+        s[active] = z
+        active = active[~(np.abs(step) <= 1e-13 * (1.0 + np.abs(z)))]
+        if not active.size:
+            break
+    Dv, Nv = _horner(coef[0], s), _horner(coef[1], s) * np.exp(-tau_s * s)
+    ok = np.abs(Dv + Nv) <= 1e-10 * (np.abs(Dv) + np.abs(Nv))
+    out = roots.copy()
+    out[row[ok], col[ok]] = s[ok]
+    return out
 
 
 def _derivative(c):

@@ -12,7 +12,7 @@ import pytest
 from cosim.margins import PlantResponse, loop_margins, pilot_margins, unwrap_phase
 from cosim.margins_grid import loop_poles_grid, pilot_loop_max_real_grid, pilot_margins_grid
 from cosim.pilot import precision_pilot_response
-from cosim.pilot_poles import loop_poles, pilot_loop_max_real
+from cosim.pilot_poles import classify_poles, loop_poles, pilot_loop_max_real
 from tests.conftest import ROOT
 from tests.test_margins import sideways_20kt_roll  # noqa: F401 - a fixture, used by sideways_roll below
 
@@ -106,9 +106,17 @@ def test_grid_poles_are_the_point_functions_roots(record):
             assert np.sort_complex(poles[i]) == pytest.approx(exact, rel=1e-9, abs=1e-9)
 
 
+def _close(a, b, tol=1e-12):
+    """Equal NaN patterns, and within ``tol`` relative (absolute below 1, in the unit's size)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.array_equal(np.isnan(a), np.isnan(b)) and bool(
+        np.all(np.abs(a - b)[~np.isnan(b)] <= tol * np.maximum(np.abs(b[~np.isnan(b)]), 1.0)))
+
+
 def test_the_landscape_stability_grid_is_the_point_functions(sideways_roll):
     # the study's side-step level 1 plant at the landscape's slice: every point of the grid as
-    # the point functions give it, the boundary (a sign change of the largest real part) within it
+    # the point functions give it (the phase margins to rounding, slice_phase_margins), the
+    # boundary (a sign change of the largest real part) within it
     from cosim.fit import Bounds
     from cosim.landscape import stability_grid
     from cosim.settings import PilotSettings
@@ -119,7 +127,7 @@ def test_the_landscape_stability_grid_is_the_point_functions(sideways_roll):
     assert (worst < 0).any() and (worst > 0).any()
     for j, i in itertools.product(range(12), range(12)):
         m = pilot_margins(pr, fk[i], fl[j], 0.1, TAU, TN)
-        assert _same(pm[j, i], m["phase_margin_deg"])
+        assert _close(pm[j, i], m["phase_margin_deg"])
         exact = pilot_loop_max_real(pr, fk[i], fl[j], 0.1, TAU, TN, m["crossover_rad_s"])
         assert worst[j, i] == pytest.approx(exact, rel=1e-10, abs=1e-12)
 
@@ -230,3 +238,80 @@ def test_loop_rows_is_the_point_functions_loop_bit_for_bit(record, shared_lag):
         # cosim.margins.pilot_margins' expression, one pilot
         point = kp * (1 + tl * pr.s) / (1 + ti * pr.s) * delay / lag * pr.response
         assert np.array_equal(L[i], point)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_slice_s_phase_margins_are_the_grid_s_to_rounding(record, seed):
+    # a landscape's slice (one lag) factored: the margins of every pilot as pilot_margins_grid
+    # (the point function, bit for bit) gives them, to 1e-12 (relative, absolute below 1 deg)
+    from cosim.margins_grid import slice_phase_margins
+
+    rng = np.random.default_rng(seed)
+    pr = PlantResponse.from_record(record)
+    kp, tl = np.sort(rng.uniform(0.05, 0.6, 23)), np.sort(rng.uniform(0.0, 0.8, 17))
+    ti = float(rng.uniform(0.1, 1.2))
+    pm, wc = slice_phase_margins(pr, kp, tl, ti, TAU, TN)
+    K, T = np.meshgrid(kp, tl)
+    g = pilot_margins_grid(pr, K, T, ti, TAU, TN)
+    assert pm.shape == wc.shape == (17, 23)
+    assert _close(pm, g["phase_margin_deg"]) and _close(wc, g["crossover_rad_s"])
+    assert np.isfinite(pm).any()
+
+
+def test_a_slice_the_factoring_does_not_cover_is_the_grid_s():
+    # a gain not positive (no logarithm of it): pilot_margins_grid itself, bit for bit
+    from cosim.margins_grid import slice_phase_margins
+
+    pr = PlantResponse.from_record(_record("roll"))
+    kp, tl = np.array([-0.2, 0.1, 0.3]), np.array([0.2, 0.5])
+    pm, wc = slice_phase_margins(pr, kp, tl, 0.4, TAU, TN)
+    K, T = np.meshgrid(kp, tl)
+    g = pilot_margins_grid(pr, K, T, 0.4, TAU, TN)
+    assert np.array_equal(pm, g["phase_margin_deg"], equal_nan=True)
+    assert np.array_equal(wc, g["crossover_rad_s"], equal_nan=True)
+
+
+def _six_newton_steps(pr, kp, tl, ti, tau, tn, order=6):
+    """loop_poles_grid as it was before its Newton steps stopped at convergence: six steps for
+    every root near enough, from the Pade roots (numpy.roots of each pilot)."""
+    from cosim.pilot_poles import pade
+
+    den_act, sign, num = pr.plant_polynomials()
+    out = []
+    for k, t, i in zip(kp, tl, ti):
+        D = np.convolve(den_act, np.convolve([i, 1.0], [tn, 1.0]))
+        N = sign * k * np.convolve(num, [t, 1.0])
+        qn, qd = pade(tau, order)
+        roots = np.roots(np.polyadd(np.convolve(D, qd), np.convolve(N, qn))).astype(complex)
+        keep = np.abs(tau * roots) < 0.5 * order
+        s = roots[keep]
+        dD, dN = np.polyder(D), np.polyder(N)
+        for _ in range(6):
+            e = np.exp(-tau * s)
+            s = s - (np.polyval(D, s) + np.polyval(N, s) * e) / (
+                np.polyval(dD, s) + e * (np.polyval(dN, s) - tau * np.polyval(N, s)))
+        Dv, Nv = np.polyval(D, s), np.polyval(N, s) * np.exp(-tau * s)
+        ok = np.abs(Dv + Nv) <= 1e-10 * (np.abs(Dv) + np.abs(Nv))
+        r = roots.copy()
+        r[np.flatnonzero(keep)[ok]] = s[ok]
+        out.append(r)
+    return out
+
+
+def test_grid_poles_stop_where_six_newton_steps_end(record):
+    # the refined roots (and so the largest real parts the landscape draws) are those of six
+    # steps for every root, to 1e-12 (relative; absolute below 1 1/s)
+    pr = PlantResponse.from_record(record)
+    X = _pilots(40, seed=11)
+    poles = loop_poles_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN)
+    six = _six_newton_steps(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN)
+    for p, q in zip(poles, six):
+        p, q = np.sort_complex(p), np.sort_complex(q)
+        slow = np.abs(TAU * q) < 2.5  # the refined ones (the others: the Pade roots, to eigvals' rounding)
+        assert np.all(np.abs(p - q)[slow] <= 1e-12 * np.maximum(np.abs(q[slow]), 1.0))
+        assert p == pytest.approx(q, rel=1e-9, abs=1e-9)
+    g = pilot_margins_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN)
+    worst = pilot_loop_max_real_grid(pr, X[:, 0], X[:, 1], X[:, 2], TAU, TN, g["crossover_rad_s"])
+    for i, x in enumerate(X):
+        pilot, _ = classify_poles(six[i], pr.plant_poles, g["crossover_rad_s"][i], pr.plant_zeros)
+        assert _close(worst[i], pilot.real.max() if pilot.size else -math.inf)
