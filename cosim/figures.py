@@ -85,6 +85,10 @@ def _make(kind):
     fig, axes = subplots(**spec["args"])
     if not spec.get("colorbar"):
         return fig, axes
+    return _with_colorbar_axes(fig, axes)
+
+
+def _with_colorbar_axes(fig, axes):
     from matplotlib.colorbar import make_axes_gridspec
 
     # what Figure.colorbar(mappable, ax=axes) does to make its axes (matplotlib 3.10)
@@ -107,6 +111,8 @@ def figure(kind):
     """
     ready = _POOL.get(kind)
     made = ready.pop() if ready else _make(kind)
+    if KINDS[kind].get("colorbar") and len(made) == 2:  # given back without its colorbar axes
+        made = _with_colorbar_axes(*made)
     _MADE[made[0]] = (kind, made)
     return made
 
@@ -115,15 +121,25 @@ def release(fig):
     """Give back a figure of :func:`figure` once it is saved: its axes are emptied (every
     line, collection, patch, text and legend removed, titles and axis labels blank, the
     colour cycle, the autoscaling and the margins from the start) and the next :func:`figure` of its kind
-    in this process draws on it, its axes, ticks and renderer already made. A kind whose
-    figure has a colorbar is not kept (the colorbar's own artists), nor a figure not of
-    :func:`figure`."""
+    in this process draws on it, its axes, ticks and renderer already made. Of a kind with a
+    colorbar, the colorbar goes, with its axes (``Colorbar.remove`` gives the main axes back
+    their cell), and :func:`figure` makes new colorbar axes beside the axes kept. A figure not
+    of :func:`figure` is not kept."""
     kind, made = _MADE.pop(fig, (None, None))
-    if kind is None or KINDS[kind].get("colorbar"):
+    if kind is None:
         return
+    if KINDS[kind].get("colorbar"):
+        for ax in made[1:2]:
+            for mappable in [*ax.collections, *ax.images]:
+                if getattr(mappable, "colorbar", None) is not None:
+                    mappable.colorbar.remove()
+        if fig.axes != [made[1]]:  # something else beside the axes: not kept
+            return
+        made = made[:2]
     for ax in fig.axes:
-        for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images, *ax.artists, *ax.tables]:
-            artist.remove()
+        for group in ("lines", "collections", "patches", "texts", "images", "artists", "tables"):
+            for artist in list(getattr(ax, group)):  # read again: a contour set takes its labels with it
+                artist.remove()
         if ax.get_legend() is not None:
             ax.get_legend().remove()
         for loc in ("center", "left", "right"):

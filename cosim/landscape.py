@@ -66,7 +66,7 @@ def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
 def write(plant_spec, reference, options, bounds, plant_response, tracking, margin, path, title="", points=11):
     """landscape.png of one case: ``tracking`` and ``margin`` are the two :class:`cosim.fit.FitResult`."""
     from cosim.figlayout import layout
-    from cosim.figures import KINDS, figure, save_png, subplots
+    from cosim.figures import KINDS, figure, release, save_png, subplots
 
     ti = tracking.parameters["TI"]
     kp, tl, J = cost_grid(plant_spec, reference, options, bounds, ti, points)
@@ -103,3 +103,4 @@ def write(plant_spec, reference, options, bounds, plant_response, tracking, marg
     ax.legend(loc="lower left", fontsize=8)
     layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout)
     save_png(fig, path)
+    release(fig)  # for the next landscape in this process (a figure not of figure() is let go)

@@ -163,13 +163,49 @@ def test_a_figure_given_back_draws_the_pixels_of_a_fresh_one(kind, tmp_path):
     figures.discard()
 
 
-def test_a_colorbar_figure_is_not_given_back():
+def _draw_landscape(fig, ax, cax, kw, shift=0.0):
+    """What cosim.landscape.write draws: filled contours and their colorbar, labelled contour
+    lines, markers and a legend."""
+    from cosim.figlayout import layout
+
+    k, t = np.meshgrid(np.linspace(0.1, 0.3, 11), np.linspace(0.1, 0.6, 11))
+    J = np.log10(1.0 + (k - 0.2 - shift) ** 2 + (t - 0.3) ** 2 + shift)
+    cs = ax.contourf(k, t, J, levels=8 + int(10 * shift))
+    fig.colorbar(cs, cax=cax, label=f"log10 cost {shift}", **kw)
+    c0 = ax.contour(k, t, J, levels=[J.mean()], colors="r", linewidths=2)
+    ax.clabel(c0, fmt={J.mean(): "a label"}, fontsize=8)
+    ax.plot(0.2 + shift / 10, 0.3, "rx", ms=12, mew=3, label=f"optimum {shift}")
+    ax.set_xlabel("Kp (-)")
+    ax.set_ylabel("TL (s)")
+    ax.set_title(f"a title {shift}")
+    ax.legend(loc="lower left", fontsize=8)
+    layout(fig)
+
+
+def test_a_landscape_given_back_draws_the_pixels_of_a_fresh_one(tmp_path):
     from cosim import figures
 
     figures.discard()
-    fig = figures.figure("landscape")[0]
-    figures.release(fig)
-    assert figures.figure("landscape")[0] is not fig
+    fresh = figures.figure("landscape")
+    _draw_landscape(*fresh)
+    want = _pixels(fresh[0])
+    used = figures.figure("landscape")
+    _draw_landscape(*used, shift=0.5)
+    save_png(used[0], tmp_path / "other.png")
+    figures.release(used[0])
+    again = figures.figure("landscape")
+    assert again[0] is used[0] and again[1] is used[1]  # the same figure and axes, a new colorbar
+    assert again[2] is not used[2] and again[0].axes == [again[1], again[2]]
+    assert not again[1].collections and not again[1].texts and again[1].get_legend() is None
+    _draw_landscape(*again)
+    assert np.array_equal(_pixels(again[0]), want)
+    figures.discard()
+
+
+def test_a_figure_not_of_figure_is_not_given_back():
+    from cosim import figures
+
+    figures.discard()
     other = subplots(2, 1, **{k: v for k, v in figures.KINDS["comparison"]["args"].items() if k not in ("nrows", "ncols")})[0]
     figures.release(other)  # not one of figure(): not kept
     assert figures.figure("comparison")[0] is not other
