@@ -21,7 +21,8 @@ the cheap way, with the same content:
   that forks workers, so that each does not pay it again; and it makes, ahead, the figures a
   study case draws (:data:`KINDS`: their figure, axes and a dozen ticks an axis, about a third
   of a figure's cost), which each forked case then takes (:func:`figure`) instead of making
-  its own; a figure saved is given back (:func:`release`), emptied, for the next case the same
+  its own; a figure saved is given back (:func:`release`), emptied (a landscape without its
+  colorbar, which :func:`figure` makes again beside the axes kept), for the next case the same
   worker process runs.
 """
 

@@ -11,11 +11,15 @@ broadcasting (pilots along the first axis, frequencies or roots along the last).
   (the first of the smallest) and their frequencies by ``math.exp`` as there. Measured on the
   study's plants it equals the point function bit for bit (tests/test_margins_grid.py); it is
   not proved to, since numpy may pick other SIMD kernels for other array shapes.
+- :func:`slice_phase_margins` gives the phase margins and crossovers of a grid that shares one
+  lag (a landscape's slice) from the factored loop ``Kp (1 + TL s) C(s)``: ``C``'s magnitude
+  and phase once, a phase per lead, no gain margins; equal to :func:`pilot_margins_grid`'s to
+  rounding (about 1e-13 deg), not bit for bit.
 - :func:`pilot_loop_max_real_grid` finds the exact-delay closed-loop poles of
   :func:`cosim.pilot_poles.loop_poles` for every pilot: Pade polynomials built by broadcasting,
   their roots as the eigenvalues of a stack of companion matrices (what :func:`numpy.roots`
   does for one), Newton's iteration on the exact characteristic equation for all roots at
-  once, and :func:`cosim.pilot_poles.classify_poles`'s rule as array comparisons. The polynomial
+  once (each root until its step passes the point function's stopping test), and :func:`cosim.pilot_poles.classify_poles`'s rule as array comparisons. The polynomial
   products and sums run in another order than :func:`numpy.convolve`'s, so the poles agree
   with the point function to rounding (about 1e-12 relative), not bit for bit.
 
