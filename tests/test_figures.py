@@ -102,6 +102,7 @@ def _draw_two_panels(fig, a1, a2, log=False):
 def test_a_figure_made_ahead_draws_the_pixels_of_a_fresh_one(kind):
     from cosim import figures
 
+    figures.discard()  # not the figures other tests gave back (made without their ticks)
     figures.make_ahead()
     ahead = [figures.figure(kind) for _ in range(figures.KINDS[kind]["count"])]
     assert all(len(f[1][0].xaxis.majorTicks) >= 12 for f in ahead)  # made with their ticks
