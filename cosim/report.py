@@ -63,7 +63,6 @@ def study_figures(out_dir, table, records):
     list of str
         The names of the figures written.
     """
-    from cosim.figlayout import layout
     from cosim.figures import log_axes, save_png, subplots
 
     out = Path(out_dir)
@@ -84,7 +83,7 @@ def study_figures(out_dir, table, records):
         ax.set_ylabel("attitude change (deg)")
         ax.grid(True, alpha=0.3)
         ax.legend()
-        layout(fig)  # tight_layout's margins, from text metrics (cosim.figlayout): no draw of its own
+        fig.tight_layout()
         name = f"commands_{mte}.png"
         save_png(fig, out / name)
         names.append(name)
