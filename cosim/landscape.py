@@ -50,7 +50,10 @@ def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
         ``Kp``, ``TL`` (the axes), the phase margin (deg) and the largest real part (1/s; None
         without plant data), the last two of shape ``(points, points)``, TL along the first axis.
     """
+    from functools import partial
+
     from cosim.margins_grid import pilot_loop_max_real_grid, slice_phase_margins
+    from cosim.slice_roots import tracked_roots
 
     (k0, k1), (l0, l1) = bounds.as_list()[:2]
     fk, fl = np.linspace(k0, k1, points), np.linspace(l0, l1, points)
@@ -58,8 +61,10 @@ def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
     pm, crossover = slice_phase_margins(plant_response, fk, fl, TI_s, pilot.tau_s, pilot.TN_s)
     worst = None
     if plant_response.record is not None:
+        # the whole grid in one block, its poles followed along each row of gains (cosim.slice_roots)
         K, T = np.meshgrid(fk, fl)
-        worst = pilot_loop_max_real_grid(plant_response, K, T, TI_s, pilot.tau_s, pilot.TN_s, crossover)
+        worst = pilot_loop_max_real_grid(plant_response, K, T, TI_s, pilot.tau_s, pilot.TN_s, crossover, chunk=K.size,
+                                         roots_of=partial(tracked_roots, columns=points))
     return fk, fl, pm, worst
 
 

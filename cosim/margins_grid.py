@@ -42,6 +42,7 @@ import numpy as np
 
 from cosim.margins import unwrap_phase
 from cosim.pilot_poles import PLANT_POLE_RADIUS, STABILITY_PADE_ORDER, UNMOVED_RADIUS, pade
+from cosim.slice_roots import companion_roots
 from cosim.units import DEG_PER_RAD
 
 __all__ = ["margins_of_rows", "loop_rows", "pilot_margins_grid", "slice_phase_margins", "pilot_loop_max_real_grid", "loop_poles_grid", "CHUNK"]
@@ -272,8 +273,10 @@ def _horner(c, s):
     return v
 
 
-def loop_poles_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, pade_order=STABILITY_PADE_ORDER):
-    """:func:`cosim.pilot_poles.loop_poles` of many pilots (1-D arrays of one length ``n``).
+def loop_poles_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, pade_order=STABILITY_PADE_ORDER, roots_of=None):
+    """:func:`cosim.pilot_poles.loop_poles` of many pilots (1-D arrays of one length ``n``);
+    ``roots_of`` finds the Pade polynomials' roots (rows of coefficients, highest power first;
+    default :func:`cosim.slice_roots.companion_roots`).
 
     Returns
     -------
@@ -298,11 +301,7 @@ def loop_poles_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, pade_order=STAB
     # numpy.roots for a stack: the companion matrices' eigenvalues (the leading coefficient,
     # den's times T_act T_I T_N, is never zero; a zero constant term, a root at the origin, is
     # one more eigenvalue of the same matrix)
-    deg = char.shape[1] - 1
-    comp = np.zeros((n, deg, deg))
-    comp[:, 0, :] = -char[:, 1:] / char[:, :1]
-    comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
-    roots = np.linalg.eigvals(comp).astype(complex)
+    roots = (roots_of or companion_roots)(char)
     if tau_s <= 0.0:
         return roots
     # Newton's iteration on the exact f for the roots near enough to be refined, each with its
@@ -355,7 +354,8 @@ def _own(poles, plant_poles, crossover_rad_s, plant_zeros):
     return (near.real >= 0.0) & own
 
 
-def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crossover_rad_s):
+def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crossover_rad_s, chunk=POLE_CHUNK,
+                             roots_of=None):
     """:func:`cosim.pilot_poles.pilot_loop_max_real` of many pilots at once.
 
     Parameters
@@ -366,6 +366,10 @@ def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crosso
         broadcast against each other.
     tau_s, TN_s : float
         The fixed delay and neuromuscular lag (s).
+    chunk : int
+        Pilots a block.
+    roots_of : callable, optional
+        How the blocks' Pade polynomials are solved (:func:`loop_poles_grid`).
 
     Returns
     -------
@@ -380,9 +384,9 @@ def pilot_loop_max_real_grid(plant_response, Kp, TL_s, TI_s, tau_s, TN_s, crosso
         return np.full(shape, math.nan)
     kp, tl, ti = kp.ravel(), tl.ravel(), ti.ravel()
     out = np.empty(kp.size)
-    for a in range(0, kp.size, POLE_CHUNK):
-        sl = slice(a, a + POLE_CHUNK)
-        poles = loop_poles_grid(plant_response, kp[sl], tl[sl], ti[sl], tau_s, TN_s)
+    for a in range(0, kp.size, chunk):
+        sl = slice(a, a + chunk)
+        poles = loop_poles_grid(plant_response, kp[sl], tl[sl], ti[sl], tau_s, TN_s, roots_of=roots_of)
         own = _own(poles, plant_response.plant_poles, wc[sl], plant_response.plant_zeros)
         out[sl] = np.where(own, -np.inf, poles.real).max(axis=1)
     return out.reshape(shape)
