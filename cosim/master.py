@@ -36,8 +36,8 @@ from cosim import watchdog
 
 _PILOT = PilotSettings()
 
-__all__ = ["History", "Course", "simulate", "resolve_engine", "grid", "grid_notice", "cost", "cost_weights", "cost_on",
-           "vaf", "RUNAWAY_RAD"]
+__all__ = ["History", "Course", "simulate", "Flight", "resolve_engine", "grid", "grid_notice", "cost", "cost_weights",
+           "cost_on", "TrackingCost", "vaf", "RUNAWAY_RAD"]
 
 
 @dataclass(frozen=True)
@@ -126,6 +126,45 @@ def cost_on(weights, target_rad, response_rad):
     return float(np.sum(0.5 * (sq[1:] + sq[:-1]) * weights))
 
 
+class TrackingCost:
+    """:func:`cost_on` of many responses against one target on one grid: the same ufuncs in
+    the same order on the same numbers, so the same value to the last bit, written into
+    arrays made once (a fit scores tens of thousands of responses, and the six temporaries
+    of :func:`cost_on` cost about as much as its arithmetic).
+
+    Parameters
+    ----------
+    weights : numpy.ndarray
+        :func:`cost_weights` of the grid.
+    target_rad : numpy.ndarray
+        The target at the grid's points (rad).
+    """
+
+    def __init__(self, weights, target_rad):
+        self.weights = np.asarray(weights)
+        self.target_rad = np.asarray(target_rad)
+        n = self.target_rad.size
+        # the scratch arrays hold what cost_on's temporaries would: float64 throughout
+        self._fast = (self.target_rad.dtype == np.float64 and self.weights.dtype == np.float64
+                      and self.target_rad.ndim == 1 and self.weights.shape == (n - 1,))
+        self._err = np.empty(n)
+        self._trap = np.empty(max(n - 1, 0))
+
+    def __call__(self, response_rad):
+        """The cost of ``response_rad`` (deg^2), as ``cost_on(weights, target_rad, response_rad)``."""
+        response = np.asarray(response_rad)
+        if not (self._fast and response.dtype == np.float64 and response.shape == self.target_rad.shape):
+            return cost_on(self.weights, self.target_rad, response)  # other types: cost_on's own promotion
+        err, trap = self._err, self._trap
+        np.subtract(self.target_rad, response, out=err)
+        np.degrees(err, out=err)
+        np.multiply(err, err, out=err)
+        np.add(err[1:], err[:-1], out=trap)
+        np.multiply(0.5, trap, out=trap)
+        np.multiply(trap, self.weights, out=trap)
+        return float(np.sum(trap))
+
+
 @dataclass(frozen=True)
 class Course:
     """What every simulation of one reference at one step flies: the communication points
@@ -180,19 +219,57 @@ def simulate(plant, reference, Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.T
     """
     if course is None:
         course = Course.of(reference, step_s)
-    t, r = course.time_s, course.reference_rad
-    engine, _ = resolve_engine(plant, engine)
-    check = getattr(plant, "check_drives", None)
-    if check is not None:
-        check(t[0], t[-1])
-    # the board tells a watching parent (cosim.watchdog) that a simulation runs, and where
-    with watchdog.simulation() as board:
-        plant.reset(t[0])
-        if engine == "compiled":
-            run = plant.compiled_loop().run(t, r, Kp, TL_s, TI_s, tau_s, TN_s, step_s, board=board)
-        else:
-            run = _run_fmpy(plant, r, t, Kp, TL_s, TI_s, tau_s, TN_s, step_s, board)
-    return History(t, r, run.response_rad, run.pilot_output_rad, getattr(plant, "output_unit", ""))
+    return Flight(plant, course, engine).fly(Kp, TL_s, TI_s, tau_s, TN_s, step_s)
+
+
+class Flight:
+    """:func:`simulate` on one plant and one :class:`Course` for many pilots: what does not
+    change between the runs (the engine, the plant's drive check and output unit) looked up
+    once, on the first run (a fit flies tens of thousands; :func:`resolve_engine` alone costs
+    a microsecond a run).
+
+    Parameters
+    ----------
+    plant : cosim.protocol.SteppedPlant
+        An opened plant (see :func:`simulate`).
+    course : Course
+        The grid and the reference every run flies (shared with the histories, not copied).
+    engine : {"fmpy", "compiled", "auto"}
+        As for :func:`simulate`; resolved on the first :meth:`fly`, so that an engine the plant
+        cannot run raises there, as :func:`simulate` does, and again on each later call.
+    """
+
+    def __init__(self, plant, course, engine="auto"):
+        self.plant = plant
+        self.course = course
+        self.engine = engine
+        self._resolved = None
+
+    def fly(self, Kp, TL_s, TI_s, tau_s, TN_s, step_s):
+        """One closed-loop run from rest with these pilot parameters (see :func:`simulate`);
+        a :class:`History`.
+
+        Raises
+        ------
+        cosim.protocol.FMUError
+            When the FMU fails, or returns NaN or infinity, or the loop runs away.
+        """
+        plant = self.plant
+        if self._resolved is None:
+            engine, _ = resolve_engine(plant, self.engine)
+            self._resolved = (engine, getattr(plant, "check_drives", None), getattr(plant, "output_unit", ""))
+        engine, check, unit = self._resolved
+        t, r = self.course.time_s, self.course.reference_rad
+        if check is not None:
+            check(t[0], t[-1])
+        # the board tells a watching parent (cosim.watchdog) that a simulation runs, and where
+        with watchdog.simulation() as board:
+            plant.reset(t[0])
+            if engine == "compiled":
+                run = plant.compiled_loop().run(t, r, Kp, TL_s, TI_s, tau_s, TN_s, step_s, board=board)
+            else:
+                run = _run_fmpy(plant, r, t, Kp, TL_s, TI_s, tau_s, TN_s, step_s, board)
+        return History(t, r, run.response_rad, run.pilot_output_rad, unit)
 
 
 def resolve_engine(plant, engine):

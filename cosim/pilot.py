@@ -64,7 +64,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from cosim.settings import PilotSettings, check_limit
+from cosim.settings import LIMITS, PilotSettings, check_limit
 
 _PILOT = PilotSettings()
 
@@ -206,6 +206,15 @@ def delay_taps(tau_s, step_s):
     return m, f
 
 
+#: ``name -> (low, low exclusive, high)`` of :data:`cosim.settings.LIMITS`: the test of
+#: :func:`cosim.settings.check_limit` without the words of its message, which a fit would
+#: otherwise format six times for each of its tens of thousands of pilots.
+_RANGES = {name: (lim.get("low_exclusive", lim.get("low")), "low_exclusive" in lim, lim["high"])
+           for name, lim in LIMITS.items() if isinstance(lim, dict)}
+_LOOP_LIMITS = (("Kp", "Kp"), ("TL", "TL_s"), ("TI", "TI_s"), ("tau_s", "tau_s"), ("TN_s", "TN_s"),
+                ("step_s", "step_s"))
+
+
 def loop_coefficients(Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.TN_s, step_s=_PILOT.step_s):
     """The pilot's discrete coefficients as a compiled loop takes them: ``(a, b_old, b_new, m)``,
     ``a`` the 2 x 2 ``Ad`` row-major, ``b_old`` and ``b_new`` of length 2 (float arrays), ``m``
@@ -220,13 +229,28 @@ def loop_coefficients(Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.TN_s, step
     cosim.errors.CosimError
         For a value outside its range, in the words of :class:`PrecisionPilot`.
     """
-    # the physically meaningful ranges that the fit's bounds are held to, in the same words
-    for limit, name, value in (("Kp", "Kp", Kp), ("TL", "TL_s", TL_s), ("TI", "TI_s", TI_s),
-                               ("tau_s", "tau_s", tau_s), ("TN_s", "TN_s", TN_s), ("step_s", "step_s", step_s)):
-        check_limit(limit, value, f"pilot parameter {name}")
-    Ad, B_old, B_new, _, m, _ = zoh_delay_coefficients(float(Kp), float(TL_s), float(TI_s), float(tau_s),
-                                                       float(TN_s), float(step_s))
-    return Ad.ravel(), B_old.ravel(), B_new.ravel(), m
+    # the physically meaningful ranges that the fit's bounds are held to, in the same words:
+    # check_limit only for a value that fails the plain test (it raises), the same test
+    for (limit, name), value in zip(_LOOP_LIMITS, (Kp, TL_s, TI_s, tau_s, TN_s, step_s)):
+        low, exclusive, high = _RANGES[limit]
+        if not (math.isfinite(value) and (value > low if exclusive else value >= low) and value <= high):
+            check_limit(limit, value, f"pilot parameter {name}")
+    Kp, TL_s, TI_s = float(Kp), float(TL_s), float(TI_s)
+    tau_s, TN_s, step_s = float(tau_s), float(TN_s), float(step_s)
+    if TN_s == 0.0:
+        Ad, B_old, B_new, _, m, _ = zoh_delay_coefficients(Kp, TL_s, TI_s, tau_s, TN_s, step_s)
+        return Ad.ravel(), B_old.ravel(), B_new.ravel(), m
+    # zoh_delay_coefficients' operations, in its order, straight into the flat arrays (its
+    # 2 x 2 and 2 x 1 arrays cost more than the arithmetic); B_old keeps its matrix product,
+    # whose BLAS kernel rounds differently from two products and a sum
+    m, f = delay_taps(tau_s, step_s)
+    r = TL_s / TI_s
+    a, b, c, b1, b2 = -1.0 / TN_s, Kp * (1.0 - r) / TN_s, -1.0 / TI_s, Kp * r / TN_s, 1.0 / TI_s
+    ea, bd, ec, _, _ = _phi_gamma_of(a, b, c, b1, b2, step_s)
+    _, _, _, g1, g2 = _phi_gamma_of(a, b, c, b1, b2, f * step_s)
+    ra, rbd, rc, rg1, rg2 = _phi_gamma_of(a, b, c, b1, b2, (1.0 - f) * step_s)
+    B_old = np.array([[ra, rbd], [0.0, rc]]) @ np.array([[g1], [g2]])
+    return np.array((ea, bd, 0.0, ec)), B_old.ravel(), np.array((rg1, rg2)), m
 
 
 class PrecisionPilot:

@@ -22,7 +22,6 @@ Example
 from __future__ import annotations
 
 import time
-from contextlib import contextmanager
 
 import numpy as np
 
@@ -49,17 +48,27 @@ def board_view():
     return _board
 
 
-@contextmanager
+class _Simulation:
+    """The context of :func:`simulation`: a plain class, because a fit enters one for each of
+    its tens of thousands of simulations and a generator-based context costs three times more."""
+
+    __slots__ = ("board",)
+
+    def __enter__(self):
+        board = self.board = _board  # the board of the start is the one set idle at the end
+        board[T_S] = board[STEP] = 0.0
+        board[STARTED] = time.monotonic()
+        return board
+
+    def __exit__(self, *exc):
+        self.board[STARTED] = 0.0
+        return False
+
+
 def simulation():
-    """Mark a simulation as running for the block; yields the board, on which the loop
-    writes ``board[T_S]`` and ``board[STEP]`` before every doStep."""
-    board = _board
-    board[T_S] = board[STEP] = 0.0
-    board[STARTED] = time.monotonic()
-    try:
-        yield board
-    finally:
-        board[STARTED] = 0.0
+    """Mark a simulation as running for the ``with`` block; yields the board, on which the
+    loop writes ``board[T_S]`` and ``board[STEP]`` before every doStep."""
+    return _Simulation()
 
 
 def default_sim_timeout(n_steps):
