@@ -17,6 +17,7 @@ import numpy as np
 from cosim import master
 from cosim.errors import CosimError
 from cosim.fit.bounds import DEFAULT_FREE, LIMIT_NAME, PARAMS, box_centre, parse_splits, splits_of
+from cosim.fit.fdiff import ForwardDifferences
 from cosim.fit.result import BoxOutcome
 from cosim.settings import PilotSettings, check_limit
 
@@ -293,21 +294,26 @@ class Objective:
         t = self._course.time_s
         self._target = self._course.reference_rad if target is None else target.sample(t)
         self._weights = master.cost_weights(t)
+        # and for every run: the engine, decided on the first (master.Flight), the cost's
+        # scratch arrays, and where each of the five pilot parameters comes from, as
+        # FitOptions.parameters takes them (a free one from x, a fixed one its value)
+        self._flight = master.Flight(plant, self._course, options.engine)
+        self._cost = master.TrackingCost(self._weights, self._target)
+        fixed = options.fixed_values()
+        self._take = tuple((options.free.index(n), None) if n in options.free else (None, fixed[n]) for n in PARAMS)
 
     def history(self, x):
         """The closed loop flown with pilot ``x`` (not counted, not memoised)."""
-        o = self.options
-        p = o.parameters(x)
-        return master.simulate(self.plant, self.reference, p["Kp"], p["TL"], p["TI"], tau_s=p["tau"], TN_s=p["TN"],
-                               step_s=o.pilot.step_s, engine=o.engine, course=self._course)
+        Kp, TL, TI, tau, TN = (x[i] if i is not None else v for i, v in self._take)
+        return self._flight.fly(Kp, TL, TI, tau, TN, self.options.pilot.step_s)
 
     def __call__(self, x):
-        key = tuple(float(v) for v in x)
-        if key not in self.cache:
+        key = tuple(map(float, x))
+        cost = self.cache.get(key)
+        if cost is None:
             self.simulations += 1
-            h = self.history(key)
-            self.cache[key] = master.cost_on(self._weights, self._target, h.response_rad)
-        return self.cache[key]
+            cost = self.cache[key] = self._cost(self.history(key).response_rad)
+        return cost
 
 
 def best_feasible_visited(objective, limits, pilot, box):
@@ -380,9 +386,14 @@ def _run_box(plant, reference, measured, options, index, box):
     start = box_centre(box)
     limits = options.constraints
     extra = {}
+    # SLSQP's own forward differences, made without scipy's per-call set-up (cosim.fit.fdiff)
+    differences = ForwardDifferences(box, options.fd_step)
     if limits is not None:
         # the margins are analytic in (Kp, TL, TI) (no simulation): scaled to tens of degrees
-        extra["constraints"] = [{"type": "ineq", "fun": lambda x: np.array(limits.values(x, options.pilot, limits.aim_deg)) / 10.0}]
+        def margins(x):
+            return np.array(limits.values(x, options.pilot, limits.aim_deg)) / 10.0
+
+        extra["constraints"] = [{"type": "ineq", "fun": margins, "jac": lambda x: differences.jacobian(margins, x)}]
     try:
         scale = objective(start)
         if limits is not None:
@@ -393,10 +404,15 @@ def _run_box(plant, reference, measured, options, index, box):
                 return BoxOutcome(index, [list(b) for b in box], start, list(start), scale, False, message,
                                   objective.simulations)
         scale = scale if scale > 0 else 1.0
+
+        def scaled(x):
+            return objective(x) / scale
+
         res = minimize(
-            lambda x: objective(x) / scale,
+            scaled,
             np.array(start),
             method="SLSQP",
+            jac=lambda x: differences.gradient(scaled, x),
             bounds=box,
             options={"ftol": options.ftol, "maxiter": options.maxiter, "eps": options.fd_step},
             **extra,
