@@ -212,6 +212,33 @@ def unwrap_phase(angle_rad):
     return up
 
 
+def _unwrap_line(p):
+    """:func:`unwrap_phase` of one line (a 1-D float array), the same bits with less work.
+
+    The correction's running sum is zero before the first jump and constant between two
+    jumps, so it is the running sum of the few jumps' corrections alone (numpy's cumsum adds
+    each to a zero, which leaves it as it is: a correction ``ddmod - d`` is never -0.0), spread
+    over its stretches and added to the phase as there. The corrections are taken in Python
+    floats: its ``%`` is numpy's floor modulo (C ``fmod``, then the divisor's sign), so the
+    same numbers, without a dozen numpy calls on arrays of two or three elements.
+    """
+    dd = p[1:] - p[:-1]
+    jump = np.flatnonzero(~(abs(dd) < math.pi)).tolist()
+    up = np.empty(p.shape)
+    up[0] = p[0]
+    correct = np.zeros(dd.shape)
+    total = 0.0
+    for j, (start, end) in enumerate(zip(jump, jump[1:] + [dd.size])):
+        d = float(dd[start])
+        ddmod = (d - -math.pi) % (2 * math.pi) + -math.pi
+        if ddmod == -math.pi and d > 0:
+            ddmod = math.pi
+        total = ddmod - d if j == 0 else total + (ddmod - d)
+        correct[start:end] = total
+    np.add(p[1:], correct, out=up[1:])  # + 0.0 before the first jump, as numpy's unwrap adds it
+    return up
+
+
 def loop_margins(omega_rad_s, L):
     """Margins of a sampled open loop.
 
@@ -230,33 +257,39 @@ def _margins(lw, L):
     """:func:`loop_margins` with ``ln omega`` given (one loop: a scan over its few crossings is
     cheaper than :func:`cosim.margins_grid.margins_of_rows`' array bookkeeping, and gives the same numbers)."""
     lm = np.log(np.abs(L))
-    phase = unwrap_phase(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
+    phase = _unwrap_line(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
     out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
            "phase_crossover_rad_s": math.nan}
-    falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0))
+    # the few crossings in Python floats (the same IEEE operations as on numpy's scalars, and
+    # Python's % is numpy's floor modulo), a tenth of the cost of numpy scalar arithmetic
+    falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()
     best = math.inf
     for i in falls:
-        f = lm[i] / (lm[i] - lm[i + 1])
-        ph = phase[i] + f * (phase[i + 1] - phase[i])
+        l0, l1, p0, p1 = float(lm[i]), float(lm[i + 1]), float(phase[i]), float(phase[i + 1])
+        f = l0 / (l0 - l1)
+        ph = p0 + f * (p1 - p0)
         pm = (ph * DEG_PER_RAD + 180.0 + 180.0) % 360.0 - 180.0
         pm = 180.0 if pm == -180.0 else pm
         if pm < best:
             best = pm
-            out["phase_margin_deg"] = float(pm)
-            out["crossover_rad_s"] = float(math.exp(lw[i] + f * (lw[i + 1] - lw[i])))
+            out["phase_margin_deg"] = pm
+            w0 = float(lw[i])
+            out["crossover_rad_s"] = math.exp(w0 + f * (float(lw[i + 1]) - w0))
     # phase crossovers: angle + pi through a multiple of 2 pi
     k = np.floor((phase + math.pi) / (2.0 * math.pi))
     gm_best = math.inf
-    for i in np.flatnonzero(k[:-1] != k[1:]):
-        target = (max(k[i], k[i + 1])) * 2.0 * math.pi - math.pi
-        f = (target - phase[i]) / (phase[i + 1] - phase[i])
-        mag = lm[i] + f * (lm[i + 1] - lm[i])
+    for i in np.flatnonzero(k[:-1] != k[1:]).tolist():
+        l0, l1, p0, p1 = float(lm[i]), float(lm[i + 1]), float(phase[i]), float(phase[i + 1])
+        target = (max(float(k[i]), float(k[i + 1]))) * 2.0 * math.pi - math.pi
+        f = (target - p0) / (p1 - p0)
+        mag = l0 + f * (l1 - l0)
         if mag < 0.0:
             gm = -20.0 * mag / math.log(10.0)
             if gm < gm_best:
                 gm_best = gm
-                out["gain_margin_dB"] = float(gm)
-                out["phase_crossover_rad_s"] = float(math.exp(lw[i] + f * (lw[i + 1] - lw[i])))
+                out["gain_margin_dB"] = gm
+                w0 = float(lw[i])
+                out["phase_crossover_rad_s"] = math.exp(w0 + f * (float(lw[i + 1]) - w0))
     return out
 
 
