@@ -216,6 +216,9 @@ def preload(fmi_major=2, input_type="Float64", output_type="Float64", driven=Fal
     coef = np.zeros(1)
     _loop(*null, 0, 0, 0, 0, 0, vin, vout, 1, 0, 1, 0, empty, empty, 0.01, coef, coef, coef, 0, 1.0, 1.0,
           np.zeros(0), np.zeros(0), fmi3, drives, np.zeros(3), 0.0, 0.0)
+    from cosim.compiled_cost import tracking_cost
+
+    tracking_cost(coef, np.zeros(2), np.zeros(2), coef)  # the fit's cost (cosim.master.TrackingCost)
 
 
 def _fmi3_float(type_name):

@@ -197,8 +197,11 @@ class PlantResponse:
 def unwrap_phase(angle_rad):
     """:func:`numpy.unwrap` along the last axis (period 2 pi): the same operations on the same
     numbers, so the same bits, without its generic argument handling, and the (slow) floating
-    modulo taken only at the jumps, where numpy's correction is not set back to zero."""
+    modulo taken only at the jumps, where numpy's correction is not set back to zero; one line
+    of float64 (one loop's phase) takes a leaner route to the same bits."""
     p = np.asarray(angle_rad)
+    if p.ndim == 1 and p.dtype == np.float64 and p.size > 1:
+        return _unwrap_line(p)
     dd = p[..., 1:] - p[..., :-1]
     ph_correct = np.zeros(dd.shape)
     jump = ~(abs(dd) < math.pi)
@@ -213,7 +216,8 @@ def unwrap_phase(angle_rad):
 
 
 def _unwrap_line(p):
-    """:func:`unwrap_phase` of one line (a 1-D float array), the same bits with less work.
+    """:func:`unwrap_phase` of one line (a 1-D float64 array of two or more), the same bits with
+    less work.
 
     The correction's running sum is zero before the first jump and constant between two
     jumps, so it is the running sum of the few jumps' corrections alone (numpy's cumsum adds
@@ -257,7 +261,7 @@ def _margins(lw, L):
     """:func:`loop_margins` with ``ln omega`` given (one loop: a scan over its few crossings is
     cheaper than :func:`cosim.margins_grid.margins_of_rows`' array bookkeeping, and gives the same numbers)."""
     lm = np.log(np.abs(L))
-    phase = _unwrap_line(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
+    phase = unwrap_phase(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
     out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
            "phase_crossover_rad_s": math.nan}
     # the few crossings in Python floats (the same IEEE operations as on numpy's scalars, and

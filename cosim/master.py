@@ -127,10 +127,10 @@ def cost_on(weights, target_rad, response_rad):
 
 
 class TrackingCost:
-    """:func:`cost_on` of many responses against one target on one grid: the same ufuncs in
-    the same order on the same numbers, so the same value to the last bit, written into
-    arrays made once (a fit scores tens of thousands of responses, and the six temporaries
-    of :func:`cost_on` cost about as much as its arithmetic).
+    """:func:`cost_on` of many responses against one target on one grid, in one compiled pass
+    (:func:`cosim.compiled_cost.tracking_cost`: cost_on's operations on the same numbers in the
+    same order, numpy's pairwise sum included, so the same value to the last bit; a fit scores
+    tens of thousands of responses, and cost_on's six numpy passes cost five times more).
 
     Parameters
     ----------
@@ -144,25 +144,26 @@ class TrackingCost:
         self.weights = np.asarray(weights)
         self.target_rad = np.asarray(target_rad)
         n = self.target_rad.size
-        # the scratch arrays hold what cost_on's temporaries would: float64 throughout
-        self._fast = (self.target_rad.dtype == np.float64 and self.weights.dtype == np.float64
+        # the compiled pass takes contiguous float64 arrays (what a fit has); others go to cost_on
+        self._fast = (n >= 2 and _contiguous64(self.target_rad) and _contiguous64(self.weights)
                       and self.target_rad.ndim == 1 and self.weights.shape == (n - 1,))
-        self._err = np.empty(n)
         self._trap = np.empty(max(n - 1, 0))
+        self._kernel = None
+        if self._fast:
+            from cosim.compiled_cost import tracking_cost  # numba: loaded with the compiled loop
+
+            self._kernel = tracking_cost
 
     def __call__(self, response_rad):
         """The cost of ``response_rad`` (deg^2), as ``cost_on(weights, target_rad, response_rad)``."""
         response = np.asarray(response_rad)
-        if not (self._fast and response.dtype == np.float64 and response.shape == self.target_rad.shape):
+        if not (self._fast and _contiguous64(response) and response.shape == self.target_rad.shape):
             return cost_on(self.weights, self.target_rad, response)  # other types: cost_on's own promotion
-        err, trap = self._err, self._trap
-        np.subtract(self.target_rad, response, out=err)
-        np.degrees(err, out=err)
-        np.multiply(err, err, out=err)
-        np.add(err[1:], err[:-1], out=trap)
-        np.multiply(0.5, trap, out=trap)
-        np.multiply(trap, self.weights, out=trap)
-        return float(np.sum(trap))
+        return float(self._kernel(self.weights, self.target_rad, response, self._trap))
+
+
+def _contiguous64(a):
+    return a.dtype == np.float64 and a.flags.c_contiguous
 
 
 @dataclass(frozen=True)

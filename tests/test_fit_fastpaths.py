@@ -1,0 +1,198 @@
+"""The fit's fast paths equal the reference routes bit for bit: the engine decided once
+(master.Flight), the compiled cost (TrackingCost), the pilot's coefficients, SLSQP's forward
+differences (cosim.fit.fdiff) and the margins' unwrap and crossings."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+from scipy.optimize._numdiff import approx_derivative
+
+from cosim import master, watchdog
+from cosim.compiled_cost import pairwise_sum
+from cosim.errors import CosimError
+from cosim.fit.fdiff import ForwardDifferences
+from cosim.margins import PlantResponse, pilot_margins, unwrap_phase
+from cosim.pilot import loop_coefficients, zoh_delay_coefficients
+from cosim.plant import Plant
+from cosim.reference import builtin
+from cosim.units import DEG_PER_RAD
+
+
+def test_pairwise_sum_is_numpys_sum():
+    rng = np.random.default_rng(0)
+    for n in list(range(0, 600)) + [1023, 1024, 1025, 4097, 8193, 30001]:
+        a = rng.standard_normal(n) * 10.0 ** rng.uniform(-6, 6, n)
+        assert pairwise_sum(a) == np.sum(a), n
+
+
+def test_tracking_cost_is_cost_on_to_the_bit():
+    rng = np.random.default_rng(1)
+    for n in list(range(2, 400)) + list(range(400, 4200, 97)):
+        t = np.sort(rng.uniform(0.0, 30.0, n))
+        w = master.cost_weights(t)
+        r = np.sin(t * rng.uniform(0.1, 3.0)) * rng.uniform(0.01, 1.0)
+        y = r + rng.standard_normal(n) * 10.0 ** rng.uniform(-8, 0)
+        assert master.TrackingCost(w, r)(y) == master.cost_on(w, r, y), n
+    # other types take cost_on itself
+    w, r = master.cost_weights(np.arange(5.0)), np.arange(5.0) * 0.1
+    y32 = (r * 0.5).astype(np.float32)
+    assert master.TrackingCost(w, r)(y32) == master.cost_on(w, r, y32)
+
+
+@pytest.fixture(scope="module")
+def plant(pitch_fmu):
+    with Plant(pitch_fmu) as p:
+        yield p
+
+
+def test_flight_flies_what_simulate_flies(plant):
+    ref = builtin()
+    course = master.Course.of(ref, 0.01)
+    flight = master.Flight(plant, course)
+    for pilot in ((0.2, 0.35, 0.5), (0.3, 0.1, 1.0)):
+        a = master.simulate(plant, ref, *pilot)
+        b = flight.fly(*pilot, 0.15, 0.1, 0.01)
+        assert np.array_equal(a.response_rad, b.response_rad) and np.array_equal(a.pilot_output_rad,
+                                                                                 b.pilot_output_rad)
+        assert b.time_s is course.time_s and b.output_unit == a.output_unit
+    with pytest.raises(CosimError, match="engine must be"):
+        master.Flight(plant, course, "turbo").fly(0.2, 0.35, 0.5, 0.15, 0.1, 0.01)
+
+
+def test_simulation_board_is_marked_and_cleared_on_error():
+    board = watchdog.board_view()
+    with pytest.raises(RuntimeError):
+        with watchdog.simulation() as b:
+            assert b is board and b[watchdog.STARTED] > 0 and b[watchdog.STEP] == 0.0
+            raise RuntimeError("the loop failed")
+    assert board[watchdog.STARTED] == 0.0
+
+
+def test_loop_coefficients_are_the_exact_discretisation_to_the_bit():
+    rng = np.random.default_rng(3)
+    for _ in range(3000):
+        p = (rng.uniform(0.01, 2.0), rng.uniform(0.0, 2.0), rng.uniform(0.05, 3.0),
+             rng.choice([0.15, 0.155, rng.uniform(0.0, 0.5)]), rng.choice([0.1, 0.0, rng.uniform(0.0, 0.5)]),
+             rng.choice([0.01, 0.005, 0.02]))
+        a, bo, bn, m = loop_coefficients(*p)
+        Ad, B_old, B_new, _, m2, _ = zoh_delay_coefficients(*(float(v) for v in p))
+        assert m == m2
+        for got, want in ((a, Ad), (bo, B_old), (bn, B_new)):
+            assert got.tobytes() == want.ravel().tobytes()
+    with pytest.raises(CosimError, match=r"pilot parameter TI_s = -1 s is outside"):
+        loop_coefficients(0.2, 0.3, -1.0)
+    with pytest.raises(CosimError, match="pilot parameter Kp must be a finite number"):
+        loop_coefficients(math.nan, 0.3, 0.5)
+
+
+def _box_and_start(rng, n):
+    lo = rng.uniform(0.05, 1.0, n)
+    hi = lo + rng.uniform(0.01, 0.5, n)
+    box = [(float(a), float(b)) for a, b in zip(lo, hi)]
+    return box, np.array([0.5 * (a + b) for a, b in box])
+
+
+def test_forward_differences_are_scipys():
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        n = int(rng.integers(1, 4))
+        box, x = _box_and_start(rng, n)
+        # points on, near and inside the bounds: the steps turn back or shrink there
+        x = np.array([rng.choice([lo, hi, hi - 3e-8, lo + 1e-8, v]) for (lo, hi), v in zip(box, x)])
+        fd = ForwardDifferences(box, 1e-7)
+        lb, ub = np.array([b[0] for b in box]), np.array([b[1] for b in box])
+
+        def f(z):
+            return float(np.sum(np.sin(3 * z) * np.arange(1, n + 1)) + np.prod(z))
+
+        def g(z):
+            return np.array([z[0] - z[-1], np.cos(z).sum()]) / 10.0
+
+        want = approx_derivative(f, x, method="2-point", abs_step=1e-7, f0=f(x), bounds=(lb, ub))
+        assert fd.gradient(f, x).tobytes() == np.ascontiguousarray(want).tobytes()
+        want = approx_derivative(g, x, method="2-point", abs_step=1e-7, bounds=(lb, ub))
+        assert np.array_equal(fd.jacobian(g, x), want) and fd.jacobian(g, x).shape == want.shape
+
+
+def test_slsqp_takes_the_same_path_with_the_forward_differences():
+    rng = np.random.default_rng(5)
+    warnings.simplefilter("ignore")
+    for _ in range(60):
+        n = int(rng.integers(1, 4))
+        box, start = _box_and_start(rng, n)
+        c0 = rng.uniform(-0.5, 2.0, n)
+        runs = []
+        for ours in (False, True):
+            seen = []
+
+            def f(z):
+                seen.append(z.tobytes())
+                return float(np.sum((z - c0) ** 2 * np.arange(1, n + 1)) + 0.1 * np.sin(7 * z[0]))
+
+            def con(z):
+                return np.array([z[0] - 0.5 * z[-1] - 0.01, 1.0 - 3 * z[0] * z[-1]]) / 10.0
+
+            fd = ForwardDifferences(box, 1e-7)
+            cons = {"type": "ineq", "fun": con}
+            extra = {}
+            if ours:
+                cons["jac"] = lambda z: fd.jacobian(con, z)
+                extra["jac"] = lambda z: fd.gradient(f, z)
+            res = minimize(f, start.copy(), method="SLSQP", bounds=box, constraints=[cons],
+                           options={"ftol": 1e-10, "maxiter": 100, "eps": 1e-7}, **extra)
+            runs.append((res.x.tobytes(), res.message, sorted(set(seen))))
+        assert runs[0] == runs[1]
+
+
+def _reference_margins(lw, L):
+    """The margins as they were computed before the fast path: numpy.unwrap and the crossings
+    in numpy scalars."""
+    lm = np.log(np.abs(L))
+    phase = np.unwrap(np.arctan2(L.imag, L.real))
+    out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
+           "phase_crossover_rad_s": math.nan}
+    best = math.inf
+    for i in np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)):
+        f = lm[i] / (lm[i] - lm[i + 1])
+        pm = ((phase[i] + f * (phase[i + 1] - phase[i])) * DEG_PER_RAD + 180.0 + 180.0) % 360.0 - 180.0
+        pm = 180.0 if pm == -180.0 else pm
+        if pm < best:
+            best = pm
+            out["phase_margin_deg"] = float(pm)
+            out["crossover_rad_s"] = float(math.exp(lw[i] + f * (lw[i + 1] - lw[i])))
+    k = np.floor((phase + math.pi) / (2.0 * math.pi))
+    gm_best = math.inf
+    for i in np.flatnonzero(k[:-1] != k[1:]):
+        f = ((max(k[i], k[i + 1])) * 2.0 * math.pi - math.pi - phase[i]) / (phase[i + 1] - phase[i])
+        mag = lm[i] + f * (lm[i + 1] - lm[i])
+        if mag < 0.0 and -20.0 * mag / math.log(10.0) < gm_best:
+            gm_best = -20.0 * mag / math.log(10.0)
+            out["gain_margin_dB"] = float(gm_best)
+            out["phase_crossover_rad_s"] = float(math.exp(lw[i] + f * (lw[i + 1] - lw[i])))
+    return out
+
+
+def test_pilot_margins_are_the_reference_margins_to_the_bit():
+    rng = np.random.default_rng(6)
+    records = [{"num": [0.0, 26.0, 10.0], "den": [1.0, 2.5, 1.2, -0.05], "actuator_tau_s": 0.05, "sign": 1.0},
+               {"num": [12.0, 1.0], "den": [1.0, 0.8, -0.1, 0.02, 0.001], "actuator_tau_s": 0.05, "sign": -1.0}]
+    for record in records:
+        P = PlantResponse.from_record(record)
+        for _ in range(300):
+            kp, tl, ti = rng.uniform(0.05, 2.0), rng.uniform(0.05, 0.8), rng.uniform(0.05, 1.5)
+            L = kp * (1 + tl * P.s) / (1 + ti * P.s) * np.exp(-0.15 * P.s) / (1 + 0.1 * P.s) * P.response
+            want = _reference_margins(P.log_omega, L)
+            got = pilot_margins(P, kp, tl, ti, 0.15, 0.1)
+            assert np.array(list(got.values())).tobytes() == np.array([want[k] for k in got]).tobytes()
+
+
+def test_unwrap_phase_is_numpys_unwrap():
+    rng = np.random.default_rng(7)
+    values = [-np.pi, np.pi, 0.0, -0.0, 3.0, -3.0, np.nan, 1e-300, -7.5, 12.0, np.nextafter(np.pi, 0)]
+    for i in range(2000):
+        n = int(rng.integers(2, 40))
+        p = rng.choice(values, n) if i % 2 else np.angle(np.exp(1j * np.cumsum(rng.normal(0, 1.5, n))))
+        assert unwrap_phase(p).tobytes() == np.unwrap(p).tobytes()
