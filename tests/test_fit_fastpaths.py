@@ -196,3 +196,12 @@ def test_unwrap_phase_is_numpys_unwrap():
         n = int(rng.integers(2, 40))
         p = rng.choice(values, n) if i % 2 else np.angle(np.exp(1j * np.cumsum(rng.normal(0, 1.5, n))))
         assert unwrap_phase(p).tobytes() == np.unwrap(p).tobytes()
+
+
+def test_forward_differences_refuse_a_point_outside_the_box_in_scipys_words():
+    fd = ForwardDifferences([(0.1, 0.3)], 1e-7)
+    with pytest.raises(ValueError, match="violates bound constraints"):
+        fd.gradient(lambda z: float(z[0]), np.array([0.5]))
+    with pytest.raises(ValueError, match="violates bound constraints"):
+        approx_derivative(lambda z: float(z[0]), np.array([0.5]), method="2-point", abs_step=1e-7,
+                          bounds=([0.1], [0.3]))

@@ -21,6 +21,10 @@ import numpy as np
 
 __all__ = ["ForwardDifferences"]
 
+#: scipy's relative step of the 2-point scheme for float64 (``_eps_for_method``): its fallback
+#: where the absolute step vanishes against ``x``.
+_EPS_2POINT = np.finfo(np.float64).eps ** 0.5
+
 
 class ForwardDifferences:
     """The forward differences of SLSQP on one box.
@@ -42,23 +46,27 @@ class ForwardDifferences:
         self._high = [float(v) for v in self.ub]
 
     def _steps(self, x0):
-        """The steps ``h_i`` of ``_numdiff.approx_derivative`` with ``abs_step`` and the box
-        (its ``_adjust_scheme_to_bounds``, "1-sided", element by element), or None where scipy's
-        own route is to be taken."""
-        h = self.step
+        """The steps ``h_i`` of ``approx_derivative`` with ``abs_step`` and the box, element by
+        element: a step that vanishes against ``x_i`` becomes ``sqrt(eps) sign(x_i) max(1, |x_i|)``
+        as there, then its ``_adjust_scheme_to_bounds`` ("1-sided") turns a step that leaves the
+        box back, or shortens it to the farther bound where neither direction fits."""
         out = []
         for xi, lo, hi in zip(x0.tolist(), self._low, self._high):
-            if (xi + h) - xi == 0.0 or not (lo <= xi <= hi):
-                return None  # scipy's fallback step, or its error for a point outside the box
+            if not (lo <= xi <= hi) and not (xi != xi):
+                raise ValueError("`x0` violates bound constraints.")  # scipy's words
+            h = self.step
+            if (xi + h) - xi == 0.0:
+                h = _EPS_2POINT * (1.0 if xi >= 0 else -1.0) * max(1.0, abs(xi))
             lower, upper = xi - lo, hi - xi
             x = xi + h
             fitting = abs(h) <= max(lower, upper)
-            hi_ = h
             if (x < lo or x > hi) and fitting:
-                hi_ = -h
-            if not fitting:
-                hi_ = upper / 1 if upper >= lower else -lower / 1
-            out.append(hi_)
+                h = -h
+            if not fitting and upper >= lower:
+                h = upper / 1
+            elif not fitting and upper < lower:  # neither, for a NaN: the step stays, as there
+                h = -lower / 1
+            out.append(h)
         return out
 
     def gradient(self, fun, x):
@@ -66,11 +74,6 @@ class ForwardDifferences:
         (``approx_derivative(fun, x, "2-point", abs_step=step, f0=fun(x), bounds=box)``)."""
         x0 = np.asarray(x, dtype=float)
         steps = self._steps(x0)
-        if steps is None:
-            from scipy.optimize._numdiff import approx_derivative
-
-            return approx_derivative(fun, x0, method="2-point", abs_step=self.step, f0=fun(x0.copy()),
-                                     bounds=(self.lb, self.ub))
         f0 = fun(x0.copy())
         g = np.empty(x0.size)
         for i, h in enumerate(steps):
@@ -89,12 +92,8 @@ class ForwardDifferences:
                           RuntimeWarning, stacklevel=3)
             x = np.clip(x, self.lb, self.ub)
         x0 = np.asarray(x, dtype=float)
-        steps = self._steps(x0)
-        if steps is None:
-            from scipy.optimize._numdiff import approx_derivative
-
-            return approx_derivative(fun, x0, method="2-point", abs_step=self.step, bounds=(self.lb, self.ub))
         f0 = np.atleast_1d(fun(x0))
+        steps = self._steps(x0)
         jt = np.empty((x0.size, f0.size))
         for i, h in enumerate(steps):
             x1 = x0.copy()
