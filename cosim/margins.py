@@ -65,6 +65,7 @@ Example
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, fields
 from functools import cached_property
 
@@ -261,12 +262,23 @@ def _margins(lw, L):
     """:func:`loop_margins` with ``ln omega`` given (one loop: a scan over its few crossings is
     cheaper than :func:`cosim.margins_grid.margins_of_rows`' array bookkeeping, and gives the same numbers)."""
     lm = np.log(np.abs(L))
-    phase = unwrap_phase(np.arctan2(L.imag, L.real))  # numpy.angle's own formula
+    raw = np.arctan2(L.imag, L.real)  # numpy.angle's own formula
+    if "numba" in sys.modules and lm.size > 1:
+        # the unwrap and the crossings' scans in one compiled pass, the same bits; only where
+        # numba is loaded already (a fit's process), not imported for one margin
+        from cosim.compiled_margins import margin_scan
+
+        phase, k, falls, crossings = margin_scan(raw, lm)
+    else:
+        phase = unwrap_phase(raw)
+        falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()
+        # phase crossovers: angle + pi through a multiple of 2 pi
+        k = np.floor((phase + math.pi) / (2.0 * math.pi))
+        crossings = np.flatnonzero(k[:-1] != k[1:]).tolist()
     out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
            "phase_crossover_rad_s": math.nan}
     # the few crossings in Python floats (the same IEEE operations as on numpy's scalars, and
     # Python's % is numpy's floor modulo), a tenth of the cost of numpy scalar arithmetic
-    falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()
     best = math.inf
     for i in falls:
         l0, l1, p0, p1 = float(lm[i]), float(lm[i + 1]), float(phase[i]), float(phase[i + 1])
@@ -279,10 +291,8 @@ def _margins(lw, L):
             out["phase_margin_deg"] = pm
             w0 = float(lw[i])
             out["crossover_rad_s"] = math.exp(w0 + f * (float(lw[i + 1]) - w0))
-    # phase crossovers: angle + pi through a multiple of 2 pi
-    k = np.floor((phase + math.pi) / (2.0 * math.pi))
     gm_best = math.inf
-    for i in np.flatnonzero(k[:-1] != k[1:]).tolist():
+    for i in crossings:
         l0, l1, p0, p1 = float(lm[i]), float(lm[i + 1]), float(phase[i]), float(phase[i + 1])
         target = (max(float(k[i]), float(k[i + 1]))) * 2.0 * math.pi - math.pi
         f = (target - p0) / (p1 - p0)

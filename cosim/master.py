@@ -150,7 +150,7 @@ class TrackingCost:
         self._trap = np.empty(max(n - 1, 0))
         self._kernel = None
         if self._fast:
-            from cosim.compiled_cost import tracking_cost  # numba: loaded with the compiled loop
+            from cosim.compiled_cost import tracking_cost  # numba: on first use, not with cosim.master
 
             self._kernel = tracking_cost
 

@@ -3,6 +3,7 @@
 differences (cosim.fit.fdiff) and the margins' unwrap and crossings."""
 
 import math
+import sys
 import warnings
 
 import numpy as np
@@ -175,7 +176,10 @@ def _reference_margins(lw, L):
     return out
 
 
-def test_pilot_margins_are_the_reference_margins_to_the_bit():
+@pytest.mark.parametrize("route", ["compiled scan", "numpy"])
+def test_pilot_margins_are_the_reference_margins_to_the_bit(route, monkeypatch):
+    if route == "numpy":  # the route of a process without numba
+        monkeypatch.delitem(sys.modules, "numba")
     rng = np.random.default_rng(6)
     records = [{"num": [0.0, 26.0, 10.0], "den": [1.0, 2.5, 1.2, -0.05], "actuator_tau_s": 0.05, "sign": 1.0},
                {"num": [12.0, 1.0], "den": [1.0, 0.8, -0.1, 0.02, 0.001], "actuator_tau_s": 0.05, "sign": -1.0}]
@@ -205,3 +209,20 @@ def test_forward_differences_refuse_a_point_outside_the_box_in_scipys_words():
     with pytest.raises(ValueError, match="violates bound constraints"):
         approx_derivative(lambda z: float(z[0]), np.array([0.5]), method="2-point", abs_step=1e-7,
                           bounds=([0.1], [0.3]))
+
+
+def test_margin_scan_is_numpys_unwrap_and_crossings():
+    from cosim.compiled_margins import margin_scan
+
+    rng = np.random.default_rng(8)
+    values = [-np.pi, np.pi, 0.0, -0.0, 3.0, -3.0, np.nan, 1e-300, -7.5, 12.0, np.nextafter(np.pi, 0), 1e6]
+    for i in range(3000):
+        n = int(rng.integers(2, 60))
+        raw = rng.choice(values, n) if i % 3 == 0 else np.angle(np.exp(1j * np.cumsum(rng.normal(0, 2.0, n))))
+        lm = rng.choice([-1.0, 0.0, -0.0, 1.0, np.nan, 2.5], n) if i % 2 else rng.normal(0, 1, n)
+        phase, k, falls, crossings = margin_scan(raw, lm)
+        want = np.unwrap(raw)
+        want_k = np.floor((want + math.pi) / (2.0 * math.pi))
+        assert phase.tobytes() == want.tobytes() and k.tobytes() == want_k.tobytes()
+        assert falls == np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()
+        assert crossings == np.flatnonzero(want_k[:-1] != want_k[1:]).tolist()

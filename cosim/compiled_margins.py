@@ -1,0 +1,82 @@
+"""The scans of one loop's margins in one compiled pass, the same numbers as numpy's to the bit.
+
+:func:`cosim.margins.loop_margins` reads the margins off the log magnitude and the phase of
+the open loop on a grid: the phase unwrapped as :func:`numpy.unwrap` does it, the gain
+crossovers where the log magnitude falls through 0, and the phase crossovers where
+``floor((phase + pi) / 2 pi)`` changes. In numpy that is about fifteen passes over the grid for
+a handful of crossings, and a margin fit asks for it some twenty thousand times.
+:func:`margin_scan` makes the same passes in one loop, with the same floating-point operations
+(subtraction, comparison, the floor modulo of C ``fmod`` and the divisor's sign, floor,
+division) in the same order; the logarithms and angles, whose last bits depend on the library
+that computes them, stay numpy's, computed before. The tests hold it to numpy's unwrap and to
+the previous margins bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["margin_scan"]
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True, nogil=True)
+def _scan(raw, lm, phase, k, falls, crossings):
+    n = raw.shape[0]
+    phase[0] = raw[0]
+    # numpy.unwrap: the correction's running sum (0 before the first jump), added to the angle
+    total = 0.0
+    jumped = False
+    for i in range(1, n):
+        d = raw[i] - raw[i - 1]
+        if not (abs(d) < _PI):
+            # np.mod(d - -pi, 2 pi) + -pi: numba's float % is Python's (LLVM frem, C fmod's
+            # rule, then the divisor's sign), which is numpy's npy_divmod
+            ddmod = (d - -_PI) % _TWO_PI + -_PI
+            if ddmod == -_PI and d > 0.0:
+                ddmod = _PI
+            total = ddmod - d if not jumped else total + (ddmod - d)
+            jumped = True
+        phase[i] = raw[i] + total
+    for i in range(n):
+        k[i] = np.floor((phase[i] + _PI) / _TWO_PI)
+    nf = nc = 0
+    for i in range(n - 1):
+        if lm[i] >= 0.0 and lm[i + 1] < 0.0:
+            falls[nf] = i
+            nf += 1
+        if k[i] != k[i + 1]:
+            crossings[nc] = i
+            nc += 1
+    return nf, nc
+
+
+def margin_scan(raw_angle_rad, log_magnitude):
+    """The unwrapped phase and the crossings of one loop on a grid.
+
+    Parameters
+    ----------
+    raw_angle_rad : numpy.ndarray
+        ``arctan2(imag L, real L)`` on the grid (rad, float64, two points or more).
+    log_magnitude : numpy.ndarray
+        ``ln |L|`` on the same grid.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, list, list)
+        The phase as :func:`numpy.unwrap` gives it (rad); ``floor((phase + pi) / 2 pi)``; the
+        indices ``i`` where ``ln |L|`` falls through 0 between ``i`` and ``i + 1`` (gain
+        crossovers) and those where the floor changes (phase crossovers).
+    """
+    raw = np.ascontiguousarray(raw_angle_rad, dtype=np.float64)
+    lm = np.ascontiguousarray(log_magnitude, dtype=np.float64)
+    n = raw.size
+    phase, k = np.empty(n), np.empty(n)
+    falls, crossings = np.empty(max(n - 1, 0), np.int64), np.empty(max(n - 1, 0), np.int64)
+    nf, nc = _scan(raw, lm, phase, k, falls, crossings)
+    return phase, k, falls[:nf].tolist(), crossings[:nc].tolist()
