@@ -217,8 +217,11 @@ def preload(fmi_major=2, input_type="Float64", output_type="Float64", driven=Fal
     _loop(*null, 0, 0, 0, 0, 0, vin, vout, 1, 0, 1, 0, empty, empty, 0.01, coef, coef, coef, 0, 1.0, 1.0,
           np.zeros(0), np.zeros(0), fmi3, drives, np.zeros(3), 0.0, 0.0)
     from cosim.compiled_cost import tracking_cost
+    from cosim.compiled_margins import margin_scan
 
-    tracking_cost(coef, np.zeros(2), np.zeros(2), coef)  # the fit's cost (cosim.master.TrackingCost)
+    # the fit's cost (cosim.master.TrackingCost) and its margins' scans (cosim.margins)
+    tracking_cost(coef, np.zeros(2), np.zeros(2), coef)
+    margin_scan(np.zeros(2), np.zeros(2))
 
 
 def _fmi3_float(type_name):
