@@ -90,7 +90,22 @@ def tracking_cost(weights, target_rad, response_rad, scratch):
     """:func:`cosim.master.cost_on` in one pass: ``np.degrees`` (``x * (180/pi)``), the squares,
     the trapezoids ``0.5 (sq[k+1] + sq[k]) w[k]`` into ``scratch`` (length ``n - 1``) and
     numpy's pairwise sum of them: cost_on's operations on the same numbers in the same order,
-    so its value to the bit (tested over thousands of lengths), without six passes of numpy."""
+    so its value to the bit (tested over thousands of lengths), without six passes of numpy.
+
+    Parameters
+    ----------
+    weights : numpy.ndarray
+        :func:`cosim.master.cost_weights` of the grid (``n - 1``, float64, contiguous).
+    target_rad, response_rad : numpy.ndarray
+        Target and response at the ``n >= 2`` points (rad, float64, contiguous).
+    scratch : numpy.ndarray
+        ``n - 1`` float64, overwritten.
+
+    Returns
+    -------
+    float
+        ``J`` (deg^2).
+    """
     n = target_rad.shape[0]
     prev = (target_rad[0] - response_rad[0]) * DEG_PER_RAD
     prev = prev * prev

@@ -71,7 +71,20 @@ class ForwardDifferences:
 
     def gradient(self, fun, x):
         """The gradient of the scalar ``fun`` at ``x`` as SLSQP's ScalarFunction forms it
-        (``approx_derivative(fun, x, "2-point", abs_step=step, f0=fun(x), bounds=box)``)."""
+        (``approx_derivative(fun, x, "2-point", abs_step=step, f0=fun(x), bounds=box)``).
+
+        Parameters
+        ----------
+        fun : callable
+            ``fun(x) -> float``, memoised by the caller (``fun(x)`` itself is asked again here).
+        x : array_like
+            The point, inside the box.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(f(x + h_i e_i) - f(x)) / dx_i`` for each parameter.
+        """
         x0 = np.asarray(x, dtype=float)
         steps = self._steps(x0)
         f0 = fun(x0.copy())
@@ -84,8 +97,21 @@ class ForwardDifferences:
         return g
 
     def jacobian(self, fun, x):
-        """The Jacobian ``(m, n)`` of the vector ``fun`` at ``x`` as SLSQP's constraint Jacobian
-        forms it (the point clipped into the box first, with scipy's warning)."""
+        """The Jacobian of the vector ``fun`` at ``x`` as SLSQP's constraint Jacobian forms it
+        (the point clipped into the box first, with scipy's warning).
+
+        Parameters
+        ----------
+        fun : callable
+            ``fun(x) -> array of m``.
+        x : array_like
+            The point.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(m, n)``, or ``(n,)`` for one constraint value, as scipy returns it.
+        """
         x = np.asarray(x)
         if (x < self.lb).any() or (x > self.ub).any():
             warnings.warn("Values in x were outside bounds during a minimize step, clipping to bounds",
