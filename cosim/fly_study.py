@@ -29,7 +29,7 @@ import numpy as np
 
 from cosim.errors import CosimError
 
-__all__ = ["COLUMNS", "study_fmu", "fly_case", "figures", "report_lines", "FLY_DIRS"]
+__all__ = ["COLUMNS", "study_fmu", "current_fmu", "fly_case", "figures", "report_lines", "FLY_DIRS"]
 
 #: The study table's columns of this module.
 COLUMNS = ("nonlinear_cost", "nonlinear_max_path_dev_m", "nonlinear_completed")
@@ -40,11 +40,25 @@ FLY_DIRS = {"tracking": "fly", "margin": "margin/fly"}
 def study_fmu(out_dir, fmu=None, aircraft=None):
     """The nonlinear FMU (FMI 2.0) the study flies: ``fmu`` (default fmus/heli_nonlinear.fmu)
     when it is the current build of the flight model of ``aircraft`` (a data file; None: the
-    Lynx) (same GUID: the GUID follows the model's data), else one built into ``out_dir``."""
+    Lynx) (same GUID: the GUID follows the model's data, :func:`current_fmu`), else one built
+    into ``out_dir``."""
+    from cosim.fmubuild.nonlinear import build_nonlinear_fmu
+    from cosim.heli import Helicopter
+
+    current = current_fmu(fmu, aircraft)
+    if current is not None:
+        return current
+    heli = Helicopter(aircraft=aircraft) if aircraft is not None else None
+    return str(build_nonlinear_fmu(Path(out_dir) / "heli_nonlinear.fmu", heli=heli))
+
+
+def current_fmu(fmu=None, aircraft=None):
+    """``fmu`` (default fmus/heli_nonlinear.fmu, as a str) if it is the current build of the
+    flight model of ``aircraft`` (its GUID is that of the sources generated now), else None."""
     import fmpy
 
     from cosim.fly import DEFAULT_FMU
-    from cosim.fmubuild.nonlinear import build_nonlinear_fmu, current_guid
+    from cosim.fmubuild.nonlinear import current_guid
     from cosim.heli import Helicopter
 
     heli = Helicopter(aircraft=aircraft) if aircraft is not None else None
@@ -56,7 +70,7 @@ def study_fmu(out_dir, fmu=None, aircraft=None):
                 return str(path)
         except Exception:  # noqa: BLE001 - an unreadable FMU is rebuilt, as a stale one is
             pass
-    return str(build_nonlinear_fmu(Path(out_dir) / "heli_nonlinear.fmu", heli=heli))
+    return None
 
 
 def fly_case(flown, estimates, case_dir, fmu, pilot, engine="auto"):

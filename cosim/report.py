@@ -394,24 +394,34 @@ def write_report(out_dir, table, records, figures, options, incomplete=False, se
 
 
 
-def draw_figures(out_dir, table, records, workers=1):
+def draw_figures(out_dir, table, records, workers=1, drawn=None):
     """Every figure of the study folder: :func:`study_figures` and, per MTE,
     :func:`cosim.fly_study.figures`, as jobs on ``workers`` processes (1: here, one after the
     other); the names written, in that order.
 
     Drawing is most of the time the study spends after its last case; the figures are
-    independent of each other, so they are drawn at once on every core.
+    independent of each other, so they are drawn at once on every core. ``drawn`` maps an MTE
+    to a callable giving the names of its figure of flights drawn already (the study draws
+    one as soon as the MTE's cases are done, while its last cases run); a callable that gives
+    None (drawing failed there) has it drawn here.
     """
     from cosim.errors import CosimError
     from cosim.executor import OK, run_jobs
 
-    jobs = [(None,)] + [(mte,) for mte in dict.fromkeys(r.mte for r in records)]
+    drawn = drawn or {}
+    mtes = list(dict.fromkeys(r.mte for r in records))
+    jobs = [(None,)] + [(mte,) for mte in mtes if mte not in drawn]
     names = {}
     for run in run_jobs(_figure_job, jobs, common=(str(out_dir), table, list(records)), workers=workers):
         if run.status != OK:
             raise CosimError(f"drawing the study's figures failed: its process {run.status} ({run.reason})")
-        names[run.index] = run.value
-    return [name for index in sorted(names) for name in names[index]]
+        names[jobs[run.index][0]] = run.value
+    for mte in drawn:
+        if mte in mtes:
+            names[mte] = drawn[mte]()
+            if names[mte] is None:
+                names[mte] = _figure_job(str(out_dir), table, list(records), mte)
+    return [name for key in [None] + mtes for name in names[key]]
 
 
 def _figure_job(out_dir, table, records, mte):

@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass, replace
 from functools import partial
 from pathlib import Path
 
+from cosim.caseplant import build_case_fmu, case_plant, characteristic_condition
 from cosim.cases import (METHODS, STATUS_INFEASIBLE, STATUS_OK, case_dir_name, case_finished, case_status, collect_table,
                          load_cases, longest_first, parse_methods, sensitivity_table)
 from cosim.errors import CosimError
@@ -52,8 +53,10 @@ from cosim.margins import ADEQUATE_GAIN_MARGIN_DB, ADEQUATE_PHASE_MARGIN_DEG
 from cosim.results import atomic_write_text
 from cosim.settings import PilotSettings
 from cosim.trimchoice import DEFAULT_TRIM, TRIM_CHOICES, trim_condition, trim_label
+from cosim.warmup import early_figures, preload, start_helper
 
-__all__ = ["StudyOptions", "run_study", "run_case", "case_dir_name", "collect_table", "MTES", "LEVELS"]
+__all__ = ["StudyOptions", "run_study", "run_case", "case_dir_name", "collect_table", "MTES", "LEVELS",
+           "characteristic_condition"]
 
 MTES = ("quick-hop", "side-step", "hover-turn", "slalom")
 LEVELS = (1, 2, 3)
@@ -105,21 +108,11 @@ class StudyOptions:
         return FitOptions(pilot=self.pilot, splits=self.splits, engine=self.engine)
 
 
-def characteristic_condition(mte_name, level, trim=DEFAULT_TRIM):
-    """Where a case's plant is linearised: ``{speed_kt, track_deg, choice, top_kt, mean_kt}``
-    (design section 5; :func:`cosim.trimchoice.trim_condition`)."""
-    return trim_condition(mte_name, level, trim)
-
-
 def run_case(mte_name, level, case_dir, options=None):
     """Run one case into ``case_dir``; returns its row (also written as case.json)."""
     from cosim import axes, crossover, inverse, inversefiles, landscape, mte
     from cosim.fit import MarginConstraints, fit
     from cosim.margins import PlantResponse
-    from cosim.fmubuild import build_all
-    from cosim.heli import Helicopter
-    from cosim.heli.outputs import linear_record
-    from cosim.heli.plants import plant_record
     from cosim.plant import PlantSpec
     from cosim.results import write_fit
     from cosim.ripple import RIPPLE_BAND_RAD_S, path_zeros, ripple_measures
@@ -140,19 +133,11 @@ def run_case(mte_name, level, case_dir, options=None):
     command = flown.reference()
 
     # one trim and one linearisation give both linear.json and the axis' plant data
-    cond = characteristic_condition(name, level, options.trim)
-    heli = Helicopter(aircraft=options.aircraft)
-    trim = heli.trim(cond["speed_kt"], track_deg=cond["track_deg"])
-    record, A, B = linear_record(heli, trim)
-    atomic_write_text(out / "linear.json", json.dumps(record, indent=2) + "\n")
-    plant = plant_record(heli, trim, A, B, axis)
-    prediction_deg = linear_prediction(flown, A, B)
-    plant_dir = out / "plant"
-    plant_dir.mkdir(exist_ok=True)
-    atomic_write_text(plant_dir / f"{axis}.json", json.dumps(plant, indent=2) + "\n")
-    built = build_all(plants_dir=plant_dir, out_dir=out, modelica_dir=out / "modelica", fmi_versions=("2",),
-                      reference=False)
-    fmu = built[0].path
+    made = case_plant(name, level, axis, options.trim, options.aircraft)
+    cond, heli, A, plant = made.condition, made.heli, made.A, made.plant
+    atomic_write_text(out / "linear.json", json.dumps(made.linear, indent=2) + "\n")
+    prediction_deg = linear_prediction(flown, A, made.B)
+    fmu = build_case_fmu(plant, axis, out)
 
     response = PlantResponse.from_record(plant)
     spec = PlantSpec(str(fmu))
@@ -288,42 +273,63 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
         report's sensitivity table (:func:`cosim.cases.sensitivity_table`).
     """
     from cosim import mte
-
     from cosim.fly_study import study_fmu
 
     options = options or StudyOptions()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    if options.nonlinear_fmu is None:  # one nonlinear FMU for every case (built here if stale)
-        options = replace(options, nonlinear_fmu=study_fmu(out, aircraft=options.aircraft))
     for name in mtes:
         mte.canonical_name(name)  # unknown names fail before any work
     for level in levels:
         if level not in LEVELS:
             raise CosimError(f"level must be 1, 2 or 3, got {level}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     cases = [(mte.canonical_name(n), int(lv)) for n in mtes for lv in levels]
     runs = [(out, options, cases)]
     if trim_sensitivity:
         runs += _sensitivity_runs(out, cases, options)
-    progress = progress or (lambda done, total, name, failed: None)
-    total = sum(len(c) for _, _, c in runs)
-    done, incomplete = 0, False
-    deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
-    for folder, opts, run_cases in runs:
-        folder.mkdir(parents=True, exist_ok=True)
-        todo = [c for c in run_cases if not (resume and case_finished(folder / case_dir_name(*c), opts.methods))]
-        if resume and reused is not None:
-            reused(folder, [case_dir_name(*c) for c in run_cases if c not in todo], [case_dir_name(*c) for c in todo])
-        if not resume:
-            for c in todo:
-                stale = folder / case_dir_name(*c) / "case.json"
-                if stale.exists():
-                    stale.unlink()
-        done += len(run_cases) - len(todo)
-        left = None if deadline is None else max(0.0, deadline - time.monotonic())
-        incomplete = _run_cases(todo, folder, opts, max(1, int(workers)), scheduler, progress, done, total,
-                                left, sim_timeout_s) or incomplete
-        done += len(todo)
+    todos = [[c for c in run_cases if not (resume and case_finished(folder / case_dir_name(*c), opts.methods))]
+             for folder, opts, run_cases in runs]
+    # the idle core's work (cosim.warmup): the GUID check and the pre-build beside preload
+    helper = start_helper(runs, todos, options) if scheduler is None else None
+    try:
+        if scheduler is None and any(todos):
+            preload(options.engine)
+        if options.nonlinear_fmu is None:  # one nonlinear FMU for every case (built here if stale)
+            fmu = (helper and helper.current_fmu()) or study_fmu(out, aircraft=options.aircraft)
+            options = replace(options, nonlinear_fmu=fmu)
+            runs = [(folder, replace(opts, nonlinear_fmu=fmu), c) for folder, opts, c in runs]
+        progress = progress or (lambda done, total, name, failed: None)
+        total = sum(len(c) for _, _, c in runs)
+        done, incomplete = 0, False
+        deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
+        drawn, finished = early_figures(helper, out, cases, todos[0])
+        for (folder, opts, run_cases), todo in zip(runs, todos):
+            folder.mkdir(parents=True, exist_ok=True)
+            if resume and reused is not None:
+                reused(folder, [case_dir_name(*c) for c in run_cases if c not in todo], [case_dir_name(*c) for c in todo])
+            if not resume:
+                for c in todo:
+                    stale = folder / case_dir_name(*c) / "case.json"
+                    if stale.exists():
+                        stale.unlink()
+            done += len(run_cases) - len(todo)
+            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            incomplete = _run_cases(todo, folder, opts, max(1, int(workers)), scheduler, progress, done, total,
+                                    left, sim_timeout_s, finished if folder == out else None) or incomplete
+            done += len(todo)
+        gc.unfreeze()  # preload's freeze was for the forks: this process collects them again
+        table = _write_all(out, cases, runs, options, incomplete, trim_sensitivity, drawn,
+                           1 if scheduler is not None else max(1, int(workers)))
+    finally:
+        gc.unfreeze()
+        if helper is not None:
+            helper.close()
+    return table
+
+
+def _write_all(out, cases, runs, options, incomplete, trim_sensitivity, drawn, workers):
+    """The end of :func:`run_study`: every case's record, the table, the sensitivity table, the
+    figures (those of ``drawn`` made already, :func:`cosim.report.draw_figures`) and the report."""
     records = load_cases(out, cases)
     table = collect_table(records)
     sensitivity = None
@@ -335,8 +341,8 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
             by_choice[trim_label(opts.trim)] = [sub.get((r.mte, r.level), r) for r in records]
             collect_table(by_choice[trim_label(opts.trim)]).to_csv(folder / "table.csv", index=False, float_format="%.6g")
         sensitivity = sensitivity_table(by_choice)
-    write_outputs(out, table, records, options, incomplete=incomplete, sensitivity=sensitivity,
-                  workers=1 if scheduler is not None else max(1, int(workers)))
+    write_outputs(out, table, records, options, incomplete=incomplete, sensitivity=sensitivity, workers=workers,
+                  drawn=drawn)
     table.attrs["incomplete"] = incomplete
     return table
 
@@ -355,50 +361,18 @@ def _sensitivity_runs(out, cases, options):
     return runs
 
 
-def preload(engine="auto"):
-    """Import what a case needs, and ready the compiled loop, in this process.
-
-    The cases run in worker processes forked from this one: done here once, before the
-    first fork, every worker starts with it (a few seconds of imports and numba's cache a case
-    otherwise spends on its own). The results do not depend on it.
-    """
-    import importlib
-
-    # each one is a module run_case imports (pandas: every case writes its histories with it)
-    for name in ("cosim.crossover", "cosim.fit", "cosim.fmubuild", "cosim.heli.outputs", "cosim.heli.plants",
-                 "cosim.inverse", "cosim.landscape", "cosim.results", "cosim.ripple", "cosim.trimchoice", "pandas"):
-        importlib.import_module(name)
-    import cosim.fmubuild
-    cosim.fmubuild.preload()  # each case builds its plant FMU: pymoca, its parser and first parse
-    cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case
-    from cosim.figures import preload as ready_figures
-
-    ready_figures()  # every case draws figures: matplotlib's first figure is readied here, once
-
-    if engine != "fmpy":
-        from cosim.compiled import preload as ready_loop
-
-        ready_loop(2)  # the study's plant FMUs are FMI 2 with Float64 input and output
-        from cosim.fly_loop import preload as ready_fly
-
-        ready_fly()  # and so is the nonlinear FMU that every case's estimates fly (cosim.fly_study)
-    # what is loaded now lives as long as the process: kept out of every collection a case makes
-    gc.collect()
-    gc.freeze()
-
-
-def _run_cases(todo, out, options, workers, scheduler, progress, done, total, timeout_s, sim_timeout_s=None):
+def _run_cases(todo, out, options, workers, scheduler, progress, done, total, timeout_s, sim_timeout_s=None,
+               finished=None):
     """Every case in a worker process (or on the cluster); whether the time limit cut the study
     short. A case that does not finish says why; one whose FMU hangs past ``sim_timeout_s``
-    (default: the limit of a 120 s manoeuvre's simulation) fails alone."""
+    (default: the limit of a 120 s manoeuvre's simulation) fails alone. ``finished(case)`` is
+    told of each case that ends (its case.json written)."""
     if sim_timeout_s is None:
         from cosim.watchdog import default_sim_timeout
 
         sim_timeout_s = default_sim_timeout(round(120.0 / options.pilot.step_s))
     deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
     todo = longest_first(todo)
-    if scheduler is None and todo:
-        preload(options.engine)
     # the cases' temporary files (their FMUs' extraction) go where this removes them, even
     # when a case's process is killed (a time limit, a hanging FMU)
     scratch = tempfile.mkdtemp(prefix="cosim-study-")
@@ -422,20 +396,21 @@ def _run_cases(todo, out, options, workers, scheduler, progress, done, total, ti
                 _write_failure(*case, case_dir, f"the case's process crashed ({run.reason or 'no case.json'})")
             done += 1
             progress(done, total, case_dir_name(*case), case_status(case_dir) not in (STATUS_OK, STATUS_INFEASIBLE))
+            if finished is not None:
+                finished(case)
     finally:
         runs.close()  # an interrupt in this loop's body: the cases still running are killed first
         shutil.rmtree(scratch, ignore_errors=True)
-        gc.unfreeze()  # preload's freeze was for the forks: this process collects them again
     for index in sorted(set(range(len(todo))) - seen):
         _write_failure(*todo[index], out / case_dir_name(*todo[index]), "not started: the study's --timeout passed first")
     return stopped + len(todo) - len(seen) > 0
 
 
-def write_outputs(out_dir, table, records, options, incomplete=False, sensitivity=None, workers=1):
-    """table.csv, table.md, figures (drawn on ``workers`` processes) and the report, from the
-    table and the case records (:class:`cosim.cases.CaseRecord`, in study order); with a
-    ``sensitivity`` table (:func:`cosim.cases.sensitivity_table`) also sensitivity.csv and
-    sensitivity.md."""
+def write_outputs(out_dir, table, records, options, incomplete=False, sensitivity=None, workers=1, drawn=None):
+    """table.csv, table.md, figures (drawn on ``workers`` processes, but for those of ``drawn``,
+    see :func:`cosim.report.draw_figures`) and the report, from the table and the case records
+    (:class:`cosim.cases.CaseRecord`, in study order); with a ``sensitivity`` table
+    (:func:`cosim.cases.sensitivity_table`) also sensitivity.csv and sensitivity.md."""
     from cosim import report
 
     out = Path(out_dir)
@@ -446,5 +421,5 @@ def write_outputs(out_dir, table, records, options, incomplete=False, sensitivit
     if sensitivity is not None:
         sensitivity.to_csv(out / "sensitivity.csv", index=False, float_format="%.6g")
         atomic_write_text(out / "sensitivity.md", report.sensitivity_markdown(sensitivity) + "\n")
-    figures = report.draw_figures(out, table, records, workers)
+    figures = report.draw_figures(out, table, records, workers, drawn=drawn)
     report.write_report(out, table, records, figures, asdict(options), incomplete=incomplete, sensitivity=sensitivity)

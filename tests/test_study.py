@@ -322,6 +322,29 @@ def test_the_figures_drawn_on_two_processes_are_those_drawn_here(study):
     assert {name: (out / name).read_bytes() for name in here} == drawn_here
 
 
+@pytest.mark.slow
+def test_the_fly_figures_drawn_early_by_the_helper_are_those_drawn_at_the_end(study, monkeypatch):
+    """The study's helper draws each MTE's fly figure once its cases are done; draw_figures then
+    draws the rest: the same files, the same names in the same order; a figure the helper could
+    not draw (its answer None) is drawn at the end."""
+    from cosim import report, warmup
+    from cosim.cases import collect_table, load_cases
+
+    monkeypatch.setenv("COSIM_OBJECT_CACHE", "off")
+    out, _ = study
+    records = load_cases(out, [(m, lv) for m in MTES for lv in (1, 2, 3)])
+    table = collect_table(records)
+    here = report.draw_figures(out, table, records, workers=1)
+    drawn_here = {name: (out / name).read_bytes() for name in here}
+    for name in here:
+        (out / name).unlink()
+    with warmup.Helper([], check_fmu=False) as helper:
+        drawn = {m: helper.fly_figures(out, m, (1, 2, 3)) for m in MTES[2:]}
+        drawn[MTES[1]] = lambda: None  # failed there: drawn here
+        assert report.draw_figures(out, table, records, workers=2, drawn=drawn) == here
+    assert {name: (out / name).read_bytes() for name in here} == drawn_here
+
+
 def test_a_case_loads_back_as_its_record(tmp_path):
     from cosim.cases import load_cases
 
