@@ -67,7 +67,7 @@ def preload(engine="auto"):
 
         ready_fly()  # and so is the nonlinear FMU that every case's estimates fly (cosim.fly_study)
     # what is loaded now lives as long as the process: kept out of every collection a case makes
-    gc.collect()
+    # (no gc.collect first: it found some 70 unreachable objects of 275,000 for 0.14-0.24 s)
     gc.freeze()
 
 
