@@ -53,7 +53,7 @@ from cosim.margins import ADEQUATE_GAIN_MARGIN_DB, ADEQUATE_PHASE_MARGIN_DEG
 from cosim.results import atomic_write_text
 from cosim.settings import PilotSettings
 from cosim.trimchoice import DEFAULT_TRIM, TRIM_CHOICES, trim_condition, trim_label
-from cosim.warmup import early_figures, preload, start_helper
+from cosim.warmup import checked_fmu, drawer, early_figures, prebuild, preload
 
 __all__ = ["StudyOptions", "run_study", "run_case", "case_dir_name", "collect_table", "MTES", "LEVELS",
            "characteristic_condition"]
@@ -290,19 +290,24 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
     todos = [[c for c in run_cases if not (resume and case_finished(folder / case_dir_name(*c), opts.methods))]
              for folder, opts, run_cases in runs]
     # the idle core's work (cosim.warmup): the GUID check and the pre-build beside preload
-    helper = start_helper(runs, todos, options) if scheduler is None else None
+    helper = prebuild(runs, todos, options) if scheduler is None else None
+    draw = None
     try:
         if scheduler is None and any(todos):
             preload(options.engine)
         if options.nonlinear_fmu is None:  # one nonlinear FMU for every case (built here if stale)
-            fmu = (helper and helper.current_fmu()) or study_fmu(out, aircraft=options.aircraft)
+            fmu = (helper and checked_fmu(helper)) or study_fmu(out, aircraft=options.aircraft)
             options = replace(options, nonlinear_fmu=fmu)
             runs = [(folder, replace(opts, nonlinear_fmu=fmu), c) for folder, opts, c in runs]
+        if helper is not None:
+            helper.lower()  # the cases start: from now on it takes only what they leave
+        if scheduler is None and todos[0]:
+            draw = drawer()
         progress = progress or (lambda done, total, name, failed: None)
         total = sum(len(c) for _, _, c in runs)
         done, incomplete = 0, False
         deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
-        drawn, finished = early_figures(helper, out, cases, todos[0])
+        drawn, finished = early_figures(draw, out, cases, todos[0])
         for (folder, opts, run_cases), todo in zip(runs, todos):
             folder.mkdir(parents=True, exist_ok=True)
             if resume and reused is not None:
@@ -322,8 +327,9 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
                            1 if scheduler is not None else max(1, int(workers)))
     finally:
         gc.unfreeze()
-        if helper is not None:
-            helper.close()
+        for process in (helper, draw):
+            if process is not None:
+                process.close()
     return table
 
 

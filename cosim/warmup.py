@@ -1,26 +1,27 @@
 """A study's warm-up: what its parent readies before the cases fork (:func:`preload`), and the
-helper process that fills the idle core (:class:`Helper`).
+helper processes that fill the idle core (:class:`Helper`).
 
 A study on two cores leaves one core idle at its start (the parent readies what every case
-needs, :func:`preload`, in one process), and at its end (the last case runs alone). A
-:class:`Helper`, started first thing (:func:`start_helper`), uses that core for three things:
+needs, :func:`preload`, in one process) and at its end (the last case runs alone). Two
+helpers use it:
 
-1. the nonlinear FMU's GUID check (:func:`cosim.fly_study.current_fmu`: its sources are
-   generated again to be hashed, 0.3-0.4 s), at normal priority, while the parent readies;
-   the parent reads the answer when it needs it;
-2. then, at the lowest priority (``nice 19``: it takes only CPU nothing else wants), the
-   background pre-build: each case's plant made and its FMU built into a scratch folder,
-   in the order the cases will run (:func:`cosim.caseplant.case_plant` and
-   :func:`cosim.caseplant.build_case_fmu`, what the case itself calls), so that each case
-   finds every compiled object of its FMU in the object cache (:mod:`cosim.fmubuild.compiler`;
-   a case that wants an object being compiled waits for it on its lock). The FMUs built are
-   thrown away: only the cache is kept, and no result depends on it. A case whose own build
-   has started (its ``plant/<axis>.json`` is newer than the helper) is passed over;
-3. each MTE's figure of flights on the nonlinear aircraft (:func:`cosim.fly_study.figures`),
-   drawn as soon as that MTE's cases are done, while the last cases run
-   (:meth:`Helper.fly_figures`, :func:`early_figures`).
+- the **pre-build** (:func:`prebuild`), started first thing: the nonlinear FMU's GUID check
+  (:func:`cosim.fly_study.current_fmu`: its sources are generated again to be hashed,
+  0.3-0.4 s), whose answer the parent reads after preload; then each case's plant made and
+  its FMU built into a scratch folder, in the order the cases will run
+  (:func:`cosim.caseplant.case_plant` and :func:`cosim.caseplant.build_case_fmu`, what the
+  case itself calls), so that each case finds every compiled object of its FMU in the object
+  cache (:mod:`cosim.fmubuild.compiler`). The FMUs built are thrown away: only the cache is
+  kept, and no result depends on it. When the cases start, the parent lowers it to the lowest
+  priority (``nice 19``: it then takes only CPU nothing else wants). It compiles without the
+  cache's locks, so that no case ever waits for an object a starved process is compiling (it
+  compiles its own), and it passes over a case whose own build has started;
+- the **drawer** (:func:`drawer`), forked after preload at the lowest priority: each MTE's
+  figure of flights on the nonlinear aircraft (:func:`cosim.fly_study.figures`), drawn as
+  soon as that MTE's cases are done, while the last cases run (:func:`early_figures`); one it
+  has not drawn by the time the study wants it is drawn by the study itself.
 
-The helper runs in a process group of its own, so that it and the compilers it starts are
+A helper runs in a process group of its own, so that it and the compilers it starts are
 killed together when the study ends (:meth:`Helper.close`, in a ``finally``: normally, on an
 error, on an interrupt); on Linux it also dies with its parent, should that be killed.
 """
@@ -36,7 +37,11 @@ import time
 from collections import deque
 from pathlib import Path
 
-__all__ = ["preload", "Helper", "start_helper", "early_figures"]
+__all__ = ["preload", "Helper", "prebuild", "checked_fmu", "drawer", "early_figures", "FIGURE_WAIT_S"]
+
+#: How long (s) the study waits for the drawer's answer once it wants a figure, before it draws
+#: the figure itself (a fly figure takes some 0.25 s; a drawer starved on a busy machine is not waited for).
+FIGURE_WAIT_S = 1.5
 
 
 def preload(engine="auto"):
@@ -71,12 +76,12 @@ def preload(engine="auto"):
     gc.freeze()
 
 
-def start_helper(runs, todos, options):
-    """The study's :class:`Helper`: the GUID check when the study finds its nonlinear FMU
-    (``options.nonlinear_fmu`` None), and the pre-build of every case to run, in the order
-    they run, when there is an object cache to fill (:func:`cosim.fmubuild.compiler.cache_dir`);
-    None when it has nothing to do. ``runs`` are the study's ``(folder, options, cases)``,
-    ``todos`` the cases of each to run."""
+def prebuild(runs, todos, options):
+    """The pre-build :class:`Helper` of a study: the GUID check when the study finds its
+    nonlinear FMU (``options.nonlinear_fmu`` None; :func:`checked_fmu` gives the answer), and
+    the pre-build of every case to run, in the order they run, when there is an object cache
+    to fill (:func:`cosim.fmubuild.compiler.cache_dir`); None when it has nothing to do.
+    ``runs`` are the study's ``(folder, options, cases)``, ``todos`` the cases of each to run."""
     from cosim import mte
     from cosim.cases import case_dir_name, longest_first
     from cosim.fmubuild.compiler import cache_dir
@@ -84,14 +89,35 @@ def start_helper(runs, todos, options):
     jobs = [(*c, mte.axis_of(c[0]), opts.trim, str(Path(folder) / case_dir_name(*c)))
             for (folder, opts, _), todo in zip(runs, todos) for c in longest_first(todo)] if cache_dir() else []
     check = options.nonlinear_fmu is None
-    return Helper(jobs, options.aircraft, check) if jobs or check else None
+    if not (jobs or check):
+        return None
+    scratch = tempfile.mkdtemp(prefix="cosim-prebuild-")
+    helper = Helper(_prebuild_main, jobs, options.aircraft, check, scratch, scratch=scratch)
+    if check:
+        helper.ask("fmu")
+    return helper
+
+
+def checked_fmu(helper):
+    """The pre-build's answer of :func:`cosim.fly_study.current_fmu` (the FMU's path when it is
+    current); None when it is stale or missing, or when the check failed there (the caller then
+    builds, or fails, as without a helper)."""
+    return helper.answer("fmu")
+
+
+def drawer():
+    """The drawer :class:`Helper`, at the lowest priority: it draws the figures it is asked
+    for (:func:`early_figures`)."""
+    return Helper(_draw_main, nice=19)
 
 
 def early_figures(helper, out, cases, todo):
     """``(drawn, finished)``: ``finished(case)``, told of each case of ``todo`` that ends, asks
-    the ``helper`` for the MTE's figure of flights (:func:`cosim.fly_study.figures`, of all its
-    ``cases`` in the study folder ``out``) once the last of them is done; ``drawn`` maps those
-    MTEs to the helper's answer (for :func:`cosim.report.draw_figures`)."""
+    the drawer ``helper`` for the MTE's figure of flights (:func:`cosim.fly_study.figures`, of
+    all its ``cases`` in the study folder ``out``) once the last of them is done; ``drawn``
+    maps those MTEs to a callable giving the names drawn, or None when the drawer failed or did
+    not answer within :data:`FIGURE_WAIT_S` (then it is stopped: the caller draws them), for
+    :func:`cosim.report.draw_figures`."""
     drawn, waiting = {}, {}
     for case in todo:
         waiting.setdefault(case[0], set()).add(case)
@@ -102,81 +128,88 @@ def early_figures(helper, out, cases, todo):
             return
         left.discard(case)
         if not left:
-            drawn[case[0]] = helper.fly_figures(out, case[0], [lv for name, lv in cases if name == case[0]])
+            request = ("fly", str(out), case[0], tuple(lv for name, lv in cases if name == case[0]))
+            helper.ask(request)
+            drawn[case[0]] = lambda: helper.answer(request, timeout_s=FIGURE_WAIT_S)
 
     return drawn, finished
 
 
 class Helper:
-    """The study's helper process (module docstring).
+    """A helper process of the study (module docstring): ``target(conn, *args)`` in a process
+    group of its own at niceness ``nice``, answering the requests sent to it in order.
 
     Parameters
     ----------
-    jobs : sequence of tuples
-        The cases to pre-build, in the order they run: ``(mte, level, axis, trim, case_dir)``.
-    aircraft : str, optional
-        The flight model's data file of every case (None: the Lynx).
-    check_fmu : bool
-        Run the nonlinear FMU's GUID check (:meth:`current_fmu` answers it).
+    target : callable
+        A module-level function; ``conn`` is its end of the pipe.
+    *args
+        Its arguments.
+    nice : int
+        Niceness increment of the process (0: as the study's).
+    scratch : str, optional
+        A folder of the helper's, removed when it is closed.
     """
 
-    def __init__(self, jobs, aircraft=None, check_fmu=True):
+    def __init__(self, target, *args, nice=0, scratch=None):
         from cosim.executor import mp_context
 
-        self.scratch = tempfile.mkdtemp(prefix="cosim-prebuild-")
         ctx = mp_context()
+        self.scratch = scratch
         self._conn, child = ctx.Pipe()
-        self._asked = deque()  # what the answers still to come answer, in order
-        if check_fmu:
-            self._asked.append("fmu")
-        self._proc = ctx.Process(target=_main, args=(child, list(jobs), aircraft, check_fmu, self.scratch, os.getpid()),
-                                 daemon=True)
+        self._asked = deque()  # the requests whose answers are still to come, in order
+        self._answers = {}
+        self._proc = ctx.Process(target=_run, args=(target, child, nice, os.getpid(), *args), daemon=True)
         self._proc.start()
         child.close()
         try:  # here as in the child: whichever runs first, the group exists before any kill
             os.setpgid(self._proc.pid, self._proc.pid)
         except OSError:
             pass
-        self._answers = {}
 
-    def _answer(self, what):
-        """The answer to request ``what`` (the answers come in the order asked); None when
-        the helper is gone or failed at it."""
-        while what not in self._answers:
+    pid = property(lambda self: self._proc.pid, doc="The helper's process id (and its process group's).")
+
+    def ask(self, request):
+        """Send ``request`` (a ``("fly", ...)`` request is sent; ``"fmu"`` is what it does first)."""
+        if request != "fmu":
+            try:
+                self._conn.send(request)
+            except OSError:
+                return
+        self._asked.append(request)
+
+    def answer(self, request, timeout_s=None):
+        """The answer to ``request``, waiting for it (at most ``timeout_s``: then the helper is
+        closed); None when the helper is gone or failed at it."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while request not in self._answers:
             if not self._asked:
                 return None
+            wait_s = None if deadline is None else max(0.0, deadline - time.monotonic())
             try:
+                if not self._conn.poll(wait_s):
+                    self.close()
+                    return None
                 ok, value = self._conn.recv()
             except (EOFError, OSError):
                 self._asked.clear()
                 return None
             self._answers[self._asked.popleft()] = value if ok else None
-        return self._answers[what]
+        return self._answers[request]
 
-    pid = property(lambda self: self._proc.pid, doc="The helper's process id (and its process group's).")
-
-    def current_fmu(self):
-        """The helper's answer of :func:`cosim.fly_study.current_fmu` (the FMU's path when it is
-        current); None when it is stale or missing, or when the check failed there (the caller
-        then builds, or fails, as without a helper)."""
-        return self._answer("fmu")
-
-    def fly_figures(self, out_dir, mte, levels):
-        """Ask the helper to draw ``mte``'s :func:`cosim.fly_study.figures` from its cases'
-        folders in ``out_dir`` (``levels``); returns a callable that gives the names written
-        (waiting for them), or None when the helper failed (the caller draws them itself)."""
-        request = ("fly", str(out_dir), mte, tuple(int(lv) for lv in levels))
+    def lower(self):
+        """Lower the helper, and the compilers it runs, to the lowest priority (niceness 19)."""
         try:
-            self._conn.send(request)
+            os.setpriority(os.PRIO_PGRP, self.pid, 19)
         except OSError:
-            return lambda: None
-        self._asked.append(request)
-        return lambda: self._answer(request)
+            pass
 
     def close(self):
         """Kill the helper and every process it started, and remove its scratch folder."""
+        if self._conn.closed:
+            return
         try:
-            os.killpg(self._proc.pid, signal.SIGKILL)
+            os.killpg(self.pid, signal.SIGKILL)
         except OSError:  # the group is gone, or was never made: the process alone
             self._proc.kill()
         self._proc.join()
@@ -184,12 +217,14 @@ class Helper:
         deadline = time.monotonic() + 2.0
         while time.monotonic() < deadline:
             try:
-                os.killpg(self._proc.pid, signal.SIGKILL)
+                os.killpg(self.pid, signal.SIGKILL)
             except OSError:
                 break
             time.sleep(0.005)
         self._conn.close()
-        shutil.rmtree(self.scratch, ignore_errors=True)
+        self._asked.clear()
+        if self.scratch is not None:
+            shutil.rmtree(self.scratch, ignore_errors=True)
 
     def __enter__(self):
         return self
@@ -198,7 +233,7 @@ class Helper:
         self.close()
 
 
-def _main(conn, jobs, aircraft, check_fmu, scratch, parent):
+def _run(target, conn, nice, parent, *args):
     try:
         os.setpgid(0, 0)
     except OSError:
@@ -206,44 +241,46 @@ def _main(conn, jobs, aircraft, check_fmu, scratch, parent):
     _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides, and kills this group
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if nice:
+        os.nice(nice)
+    target(conn, *args)
+
+
+def _prebuild_main(conn, jobs, aircraft, check_fmu, scratch):
+    from cosim.fmubuild.compiler import use_locks
+
     tempfile.tempdir = scratch  # the builds' temporary folders: removed with it, even if killed
     started = time.time()
     if check_fmu:
-        from cosim.fly_study import current_fmu
+        from cosim.fly_study import current_fmu as check
 
         try:
-            answer = (True, current_fmu(aircraft=aircraft))
+            answer = (True, check(aircraft=aircraft))
         except Exception:  # noqa: BLE001 - the parent checks again, and fails as it would have
             answer = (False, None)
         conn.send(answer)
-    os.nice(19)
+    use_locks(False)  # no case waits on a lock held by a process that may get no CPU
     for job in jobs:
-        while conn.poll():  # a figure asked for: the cases it needs are done, the pre-build waits
-            if not _serve(conn):
-                return
         _prebuild(*job, aircraft=aircraft, scratch=scratch, started=started)
-    while _serve(conn):
-        pass
 
 
-def _serve(conn):
-    """Answer one request; False when the parent is done (or gone)."""
-    try:
-        request = conn.recv()
-    except (EOFError, OSError):
-        return False
-    if request is None:
-        return False
-    _, out_dir, mte, levels = request
-    try:
-        from cosim.cases import load_cases
-        from cosim.fly_study import figures
+def _draw_main(conn):
+    from cosim.cases import load_cases
+    from cosim.fly_study import figures
 
-        answer = (True, figures(out_dir, load_cases(out_dir, [(mte, lv) for lv in levels])))
-    except Exception:  # noqa: BLE001 - the parent draws them itself
-        answer = (False, None)
-    conn.send(answer)
-    return True
+    while True:
+        try:
+            request = conn.recv()
+        except (EOFError, OSError):
+            return
+        if request is None:
+            return
+        _, out_dir, mte, levels = request
+        try:
+            answer = (True, figures(out_dir, load_cases(out_dir, [(mte, lv) for lv in levels])))
+        except Exception:  # noqa: BLE001 - the parent draws them itself
+            answer = (False, None)
+        conn.send(answer)
 
 
 def _prebuild(mte, level, axis, trim, case_dir, aircraft, scratch, started):

@@ -338,8 +338,12 @@ def test_the_fly_figures_drawn_early_by_the_helper_are_those_drawn_at_the_end(st
     drawn_here = {name: (out / name).read_bytes() for name in here}
     for name in here:
         (out / name).unlink()
-    with warmup.Helper([], check_fmu=False) as helper:
-        drawn = {m: helper.fly_figures(out, m, (1, 2, 3)) for m in MTES[2:]}
+    with warmup.drawer() as helper:
+        cases = [(m, lv) for m in MTES for lv in (1, 2, 3)]
+        drawn, finished = warmup.early_figures(helper, out, cases, cases)
+        for case in cases[6:]:
+            finished(case)  # the last two MTEs' figures asked for
+        assert sorted(drawn) == sorted(MTES[2:])
         drawn[MTES[1]] = lambda: None  # failed there: drawn here
         assert report.draw_figures(out, table, records, workers=2, drawn=drawn) == here
     assert {name: (out / name).read_bytes() for name in here} == drawn_here

@@ -31,19 +31,21 @@ def test_the_prebuild_fills_a_fresh_cache_with_every_object_the_case_builds(tmp_
 
     cache = tmp_path / "cache"
     monkeypatch.setenv("COSIM_OBJECT_CACHE", str(cache))
-    case_dir = tmp_path / "study" / "side-step_L1"
-    helper = warmup.Helper([("side-step", 1, "roll", "mean", str(case_dir))], check_fmu=True)
+    study = tmp_path / "study"
+    options = study_mod.StudyOptions()
+    helper = warmup.prebuild([(study, options, [("side-step", 1)])], [[("side-step", 1)]], options)
     try:
-        assert helper.current_fmu() == current_fmu()  # the same answer as the check here
+        assert warmup.checked_fmu(helper) == current_fmu()  # the same answer as the check here
+        helper.lower()
+        assert os.getpriority(os.PRIO_PROCESS, helper.pid) == 19  # only idle CPU from now on
         deadline = time.monotonic() + 120
         while len(_objects(cache)) < 3 and time.monotonic() < deadline:  # wrapper, model_ode, model_data
             time.sleep(0.05)
         assert len(_objects(cache)) == 3
-        assert os.getpriority(os.PRIO_PROCESS, helper.pid) == 19  # only idle CPU
     finally:
         helper.close()
     assert _gone(helper.pid) and not Path(helper.scratch).exists()
-    assert not case_dir.exists()  # it built in its scratch folder, not in the study's
+    assert not study.exists()  # it built in its scratch folder, not in the study's
     before = _objects(cache)
     made = case_plant("side-step", 1, "roll", "mean")
     fmu = build_case_fmu(made.plant, "roll", tmp_path / "case")
@@ -51,7 +53,7 @@ def test_the_prebuild_fills_a_fresh_cache_with_every_object_the_case_builds(tmp_
     assert _objects(cache) == before  # the case compiled nothing: every object was there
 
 
-class _Recorded(warmup.Helper):
+class _Recorded(warmup.Helper):  # every helper a study starts
     made = []
 
     def __init__(self, *args, **kwargs):
@@ -68,8 +70,9 @@ def test_a_one_case_study_prebuilds_its_objects_and_leaves_no_process(tmp_path, 
     _Recorded.made.clear()
     table = study_mod.run_study(tmp_path / "s", mtes=("hover-turn",), levels=(1,), workers=2)
     assert set(table.status) <= {"ok", "infeasible"}
-    (helper,) = _Recorded.made
-    assert _gone(helper.pid) and not Path(helper.scratch).exists()
+    assert len(_Recorded.made) == 2  # the pre-build and the drawer
+    for helper in _Recorded.made:
+        assert _gone(helper.pid) and not (helper.scratch and Path(helper.scratch).exists())
     # the pre-build and the case compiled the same three objects: none twice, none other
     assert len(_objects(cache)) == 3
     assert (tmp_path / "s" / "fly_hover-turn.png").stat().st_size > 5000  # drawn by the helper
@@ -87,7 +90,7 @@ def test_an_interrupt_or_an_error_in_the_study_kills_the_helper(tmp_path, monkey
     monkeypatch.setattr(study_mod, "preload", stop)
     with pytest.raises(error):
         study_mod.run_study(tmp_path / "s", mtes=("quick-hop",), levels=(1, 2), workers=2)
-    (helper,) = _Recorded.made
+    (helper,) = _Recorded.made  # the pre-build (the drawer starts after preload)
     assert _gone(helper.pid) and not Path(helper.scratch).exists()
 
 
@@ -95,16 +98,18 @@ def test_no_helper_without_an_object_cache_and_a_nonlinear_fmu_to_check(tmp_path
     monkeypatch.setenv("COSIM_OBJECT_CACHE", "off")
     options = study_mod.StudyOptions(nonlinear_fmu="given.fmu")
     runs = [(tmp_path, options, [("quick-hop", 1)])]
-    assert warmup.start_helper(runs, [[("quick-hop", 1)]], options) is None
+    assert warmup.prebuild(runs, [[("quick-hop", 1)]], options) is None
 
 
 def test_an_mte_figure_is_asked_for_once_its_last_case_is_done(tmp_path):
     asked = []
 
     class Fake:
-        def fly_figures(self, out, mte, levels):
-            asked.append((mte, levels))
-            return lambda: [f"fly_{mte}.png"]
+        def ask(self, request):
+            asked.append(request[2:])
+
+        def answer(self, request, timeout_s=None):
+            return [f"fly_{request[2]}.png"]
 
     cases = [("quick-hop", 1), ("quick-hop", 2), ("slalom", 1), ("slalom", 2)]
     todo = [("quick-hop", 2), ("slalom", 1), ("slalom", 2)]  # quick-hop L1 finished in an earlier run
@@ -112,7 +117,19 @@ def test_an_mte_figure_is_asked_for_once_its_last_case_is_done(tmp_path):
     finished(("slalom", 2))
     assert asked == []
     finished(("quick-hop", 2))
-    assert asked == [("quick-hop", [1, 2])]  # every level of the MTE, the one resumed too
+    assert asked == [("quick-hop", (1, 2))]  # every level of the MTE, the one resumed too
     finished(("slalom", 1))
-    assert asked == [("quick-hop", [1, 2]), ("slalom", [1, 2])]
+    assert asked == [("quick-hop", (1, 2)), ("slalom", (1, 2))]
     assert {m: f() for m, f in drawn.items()} == {"quick-hop": ["fly_quick-hop.png"], "slalom": ["fly_slalom.png"]}
+
+
+def _silent(conn, seconds):
+    time.sleep(seconds)
+
+
+def test_a_helper_that_does_not_answer_in_time_is_stopped():
+    with warmup.Helper(_silent, 30) as helper:  # never answers
+        helper.ask(("fly", "x", "slalom", (1,)))
+        t0 = time.monotonic()
+        assert helper.answer(("fly", "x", "slalom", (1,)), timeout_s=0.2) is None
+        assert time.monotonic() - t0 < 5 and _gone(helper.pid)

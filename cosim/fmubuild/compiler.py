@@ -43,6 +43,17 @@ except ImportError:  # Windows: no lock, each process compiles its own misses
 #: Compile flags of every translation unit (and of the link).
 CFLAGS = ("-fPIC", "-O2", "-std=c99", "-Wall")
 
+_locking = True
+
+
+def use_locks(on: bool) -> None:
+    """Whether this process takes an object's lock while it compiles it (and so waits for one
+    that another process is compiling); on by default. A process that only builds ahead at the
+    lowest priority (:mod:`cosim.warmup`) turns it off: a case must never wait for an object
+    that a process which gets no CPU is compiling (it compiles its own instead)."""
+    global _locking
+    _locking = bool(on)
+
 
 def cache_dir() -> Path | None:
     """The object cache folder, or None when ``COSIM_OBJECT_CACHE=off``."""
@@ -102,7 +113,7 @@ def build_shared(sources: list[Path], include: Path, out: Path) -> None:
                     continue
             todo.append((compile_cmd, src.parent, obj, key))
         with contextlib.ExitStack() as held:
-            for key in sorted(k for *_, k in todo if k is not None):  # one order: no deadlock
+            for key in sorted(k for *_, k in todo if k is not None and _locking):  # one order: no deadlock
                 held.enter_context(_compiling(key))
             # another process may have compiled it while this one waited for the lock
             todo = [t for t in todo if not (t[3] is not None and _take(t[3], t[2]))]
