@@ -22,7 +22,10 @@ For each case (an MTE at a level), in its own folder:
 8. ``case.json``, written last: the case is finished when it is there (the ``margin`` row in it).
 
 Cases run in worker processes (one per core by default), longest first; a case whose FMU crashes
-its worker runs again alone in a fresh process, so that a crash fails that case only. A stopped
+its worker runs again alone in a fresh process, so that a crash fails that case only. Helper
+processes fill the core the study leaves idle (:mod:`cosim.warmup`): the nonlinear FMU's check
+and the cases' plant FMUs built ahead into the object cache while the parent readies, and each
+MTE's figure of flights drawn once its cases are done. A stopped
 study keeps its finished cases; ``resume=True`` skips them. At the end every case comes back from
 its folder as a :class:`cosim.cases.CaseRecord` (finished now or in an earlier run alike), and the
 table (``table.csv``, ``table.md``), the figures and ``report.md``/``report.html`` are made from
@@ -289,6 +292,7 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
         runs += _sensitivity_runs(out, cases, options)
     todos = [[c for c in run_cases if not (resume and case_finished(folder / case_dir_name(*c), opts.methods))]
              for folder, opts, run_cases in runs]
+    deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
     # the idle core's work (cosim.warmup): the GUID check and the pre-build beside preload
     helper = prebuild(runs, todos, options) if scheduler is None else None
     draw = None
@@ -306,7 +310,6 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
         progress = progress or (lambda done, total, name, failed: None)
         total = sum(len(c) for _, _, c in runs)
         done, incomplete = 0, False
-        deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
         drawn, finished = early_figures(draw, out, cases, todos[0])
         for (folder, opts, run_cases), todo in zip(runs, todos):
             folder.mkdir(parents=True, exist_ok=True)
