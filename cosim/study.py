@@ -303,8 +303,6 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
             fmu = (helper and checked_fmu(helper)) or study_fmu(out, aircraft=options.aircraft)
             options = replace(options, nonlinear_fmu=fmu)
             runs = [(folder, replace(opts, nonlinear_fmu=fmu), c) for folder, opts, c in runs]
-        if helper is not None:
-            helper.lower()  # the cases start: from now on it takes only what they leave
         if scheduler is None and todos[0]:
             draw = drawer()
         progress = progress or (lambda done, total, name, failed: None)

@@ -12,8 +12,9 @@ helpers use it:
   (:func:`cosim.caseplant.case_plant` and :func:`cosim.caseplant.build_case_fmu`, what the
   case itself calls), so that each case finds every compiled object of its FMU in the object
   cache (:mod:`cosim.fmubuild.compiler`). The FMUs built are thrown away: only the cache is
-  kept, and no result depends on it. When the cases start, the parent lowers it to the lowest
-  priority (``nice 19``: it then takes only CPU nothing else wants). It compiles without the
+  kept, and no result depends on it. The check runs at the study's priority (the parent
+  waits for it), the builds at the lowest (``nice 19``: they take only CPU nothing else
+  wants, so they never slow the parent's preload on a busy machine). It compiles without the
   cache's locks, so that no case ever waits for an object a starved process is compiling (it
   compiles its own), and it passes over a case whose own build has started;
 - the **drawer** (:func:`drawer`), forked after preload at the lowest priority: each MTE's
@@ -197,13 +198,6 @@ class Helper:
             self._answers[self._asked.popleft()] = value if ok else None
         return self._answers[request]
 
-    def lower(self):
-        """Lower the helper, and the compilers it runs, to the lowest priority (niceness 19)."""
-        try:
-            os.setpriority(os.PRIO_PGRP, self.pid, 19)
-        except OSError:
-            pass
-
     def close(self):
         """Kill the helper and every process it started, and remove its scratch folder."""
         if self._conn.closed:
@@ -259,6 +253,8 @@ def _prebuild_main(conn, jobs, aircraft, check_fmu, scratch):
         except Exception:  # noqa: BLE001 - the parent checks again, and fails as it would have
             answer = (False, None)
         conn.send(answer)
+    # the check is work the parent waits for; the builds are a head start, on CPU no one wants
+    os.nice(19)
     use_locks(False)  # no case waits on a lock held by a process that may get no CPU
     for job in jobs:
         _prebuild(*job, aircraft=aircraft, scratch=scratch, started=started)

@@ -36,8 +36,10 @@ def test_the_prebuild_fills_a_fresh_cache_with_every_object_the_case_builds(tmp_
     helper = warmup.prebuild([(study, options, [("side-step", 1)])], [[("side-step", 1)]], options)
     try:
         assert warmup.checked_fmu(helper) == current_fmu()  # the same answer as the check here
-        helper.lower()
-        assert os.getpriority(os.PRIO_PROCESS, helper.pid) == 19  # only idle CPU from now on
+        deadline = time.monotonic() + 5
+        while os.getpriority(os.PRIO_PROCESS, helper.pid) != 19 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert os.getpriority(os.PRIO_PROCESS, helper.pid) == 19  # the builds take only idle CPU
         deadline = time.monotonic() + 120
         while len(_objects(cache)) < 3 and time.monotonic() < deadline:  # wrapper, model_ode, model_data
             time.sleep(0.05)
