@@ -40,9 +40,10 @@ from pathlib import Path
 
 __all__ = ["preload", "Helper", "prebuild", "checked_fmu", "drawer", "early_figures", "FIGURE_WAIT_S"]
 
-#: How long (s) the study waits for the drawer's answer once it wants a figure, before it draws
-#: the figure itself (a fly figure takes some 0.25 s; a drawer starved on a busy machine is not waited for).
-FIGURE_WAIT_S = 1.5
+#: How long (s) the study waits for the drawer's answer once it wants a figure (after drawing its
+#: own figures), before it stops the drawer and draws the figure itself: on a quiet machine the
+#: drawer is done by then; one starved at nice 19 on a busy machine is not waited for.
+FIGURE_WAIT_S = 0.25
 
 
 def preload(engine="auto"):
