@@ -240,10 +240,12 @@ def _on_bound(group, col):
     ``group`` (from the rows' active bounds), else None."""
     if "active_bounds" not in group:
         return None
+    # the three columns alone: itertuples would box every column of the wide table per row
+    rows = list(zip(group["active_bounds"], group[col], group["level"]))
     for key, side in (("high", "upper"), ("low", "lower")):
-        on = [r for r in group.itertuples() if f"{col}={key}" in str(r.active_bounds or "").split()]
+        on = [(value, level) for bounds, value, level in rows if f"{col}={key}" in str(bounds or "").split()]
         if len(on) >= 2 and len(on) >= len(group) - 1:
-            return side, float(getattr(on[0], col)), [r.level for r in on]
+            return side, float(on[0][0]), [level for _, level in on]
     return None
 
 
