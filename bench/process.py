@@ -139,25 +139,31 @@ def fit_process_vs_library(fmu, repeats=3):
     }
 
 
-def study_process():
-    """``cosim study`` of all 12 cases as one process (wall s): first with an empty object
-    cache (:mod:`cosim.fmubuild.compiler`: every plant FMU compiled from nothing), the goal's
-    figure, then again with the objects that run left; and, with another empty cache, after
-    ``cosim build-fmus`` (what ``make fmus`` does when a machine is set up), which leaves the
-    objects a plant of each order shares (its wrapper and ODE), so that the study compiles
-    each case's own small unit only."""
+def study_process(repeats=3):
+    """``cosim study`` of all 12 cases as one process (wall s): the best of ``repeats`` runs each
+    with an empty object cache of its own (:mod:`cosim.fmubuild.compiler`: every plant FMU
+    compiled from nothing), the goal's figure; the best of ``repeats`` more with the objects
+    those runs left; and, with another empty cache, one run after ``cosim build-fmus`` (what
+    ``make fmus`` does when a machine is set up), which leaves the objects a plant of each order
+    shares (its wrapper and ODE), so that the study compiles each case's own small unit only.
+    Best of several, as for the fit: on a shared machine one run can be a third slower than the
+    next for no reason of its own (every run's wall is kept in the result)."""
+    empty_runs = []
     with tempfile.TemporaryDirectory(prefix="cosim-bench-study-") as tmp:
-        env = {"COSIM_OBJECT_CACHE": str(Path(tmp) / "objects")}
         argv = [sys.executable, "-m", "cosim", "study", "--out", str(Path(tmp) / "study"), "--overwrite"]
-        wall = best_wall(argv, 1, cwd=tmp, env=env)
-        warm = best_wall(argv, 1, cwd=tmp, env=env)
+        for k in range(repeats):
+            env = {"COSIM_OBJECT_CACHE": str(Path(tmp) / f"objects{k}")}
+            empty_runs.append(best_wall(argv, 1, cwd=tmp, env=env))
+        warm_runs = [best_wall(argv, 1, cwd=tmp, env=env) for _ in range(repeats)]
     with tempfile.TemporaryDirectory(prefix="cosim-bench-study-") as tmp:
         env = {"COSIM_OBJECT_CACHE": str(Path(tmp) / "objects")}
         best_wall([sys.executable, "-m", "cosim", "build-fmus", "--out", str(Path(tmp) / "fmus")], 1, cwd=tmp, env=env)
         argv = [sys.executable, "-m", "cosim", "study", "--out", str(Path(tmp) / "study"), "--overwrite"]
         set_up = best_wall(argv, 1, cwd=tmp, env=env)
-    return {"wall_s": wall, "wall_s_object_cache_warm": warm, "wall_s_after_build_fmus": set_up, "cases": 12,
+    wall = min(empty_runs)
+    return {"wall_s": wall, "wall_s_object_cache_warm": min(warm_runs), "wall_s_after_build_fmus": set_up,
+            "runs_s_empty_cache": empty_runs, "runs_s_object_cache_warm": warm_runs, "cases": 12,
             "goal_s": STUDY_GOAL_S, "goal_met": wall <= STUDY_GOAL_S,
-            "how": "one run of `cosim study --out DIR` (every core) with an empty object cache (the goal's figure), "
-                   "then one more with the cache it filled; and one with another empty cache after "
-                   "`cosim build-fmus` into a temporary folder"}
+            "how": f"best of {repeats} runs of `cosim study --out DIR` (every core), each with an empty object cache "
+                   f"of its own (the goal's figure); best of {repeats} more with the cache the last one filled; "
+                   "and one run with another empty cache after `cosim build-fmus` into a temporary folder"}
