@@ -300,6 +300,19 @@ def _commit():
     return head.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
 
 
+def machine_speed_s(repeats=5):
+    """Best wall time (s) of a fixed pure-Python loop: a yardstick of the machine at that moment.
+
+    The numbers of one run are comparable with another run's only when this is alike: on a
+    shared machine it has been seen to differ by half from one minute to the next."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sum(i * i for i in range(2_000_000))
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def main():
     if "--nonlinear" in sys.argv:
         print(json.dumps(nonlinear(with_fit="--nonlinear-fit" in sys.argv), indent=2))
@@ -320,7 +333,7 @@ def main():
     results = {
         "commit": _commit(),
         "machine": {"python": platform.python_version(), "processor": platform.machine(), "cores": default_workers(),
-                    "load_average_1min_at_start": load_before[0]},
+                    "load_average_1min_at_start": load_before[0], "speed_s_at_start": machine_speed_s()},
         "per_step": per_step(ref),
         "fit_64_boxes": full_fit(ref),
         # a manoeuvre of about 30 s (issue 6: a 30 s manoeuvre's 64-box fit in under 5 s on 2 cores)
@@ -339,9 +352,13 @@ def main():
         "fit_64_boxes_30s": process.fit_process_vs_library(FMU),
     }
     if s is not None:
+        results["machine"]["speed_s_before_study_process"] = machine_speed_s()
         results["process"]["study"] = dict(process.study_process(), library_wall_s=s["wall_s"])
+        results["machine"]["speed_s_after_study_process"] = machine_speed_s()
     results["soak"] = soak_figures()
     results["machine"]["load_average_1min_at_end"] = os.getloadavg()[0]
+    results["machine"]["speed_s_at_end"] = machine_speed_s()
+    results["machine"]["speed_how"] = "best of 5 walls of sum(i * i for i in range(2_000_000)) (s): the machine's speed then"
     results["goals_item_6"] = {key: results["process"][key]["goal_met"] for key in results["process"]}
     path = ROOT / "bench" / "results.json"
     path.write_text(json.dumps(results, indent=2) + "\n")
