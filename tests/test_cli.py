@@ -49,6 +49,7 @@ def test_fit_writes_three_files(tmp_path, pitch_fmu):
     assert (out / "comparison.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_simulate(tmp_path, pitch_fmu):
     out = tmp_path / "sim"
     r = run("simulate", "--fmu", pitch_fmu, "--reference", DEMO, "--kp", 0.2, "--tl", 0.35, "--ti", 0.5, "--out", out)

@@ -68,6 +68,7 @@ def test_identification_shows_the_measured_data(tmp_path, pitch_fmu):
     assert np.max(np.abs(hist.measured - 0.8 * hist.reference)) < 0.02 * np.max(np.abs(hist.reference))
 
 
+@pytest.mark.slow
 def test_a_hover_plant_against_a_60_kt_manoeuvre_is_said(tmp_path, pitch_fmu):
     r = run("fit", "--fmu", pitch_fmu, "--mte", "quick-hop", "--level", 1, "--splits", 1, "--out", tmp_path / "o")
     assert r.exit_code == 0, r.output

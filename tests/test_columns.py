@@ -31,6 +31,7 @@ def test_the_readme_table_is_the_documented_one():
     assert markdown_table() in (ROOT / "README.md").read_text()
 
 
+@pytest.mark.slow
 def test_fit_and_simulate_write_exactly_the_documented_columns(tmp_path, pitch_fmu):
     tracking, ident, sim = tmp_path / "t", tmp_path / "i", tmp_path / "s"
     assert run("fit", "--fmu", pitch_fmu, "--reference", DEMO, "--splits", 1, "--workers", 1,
@@ -72,6 +73,7 @@ def _fit_only(name):
     return {k for k, (unit, meaning) in FILES[name].items() if meaning.startswith("--fit only")}
 
 
+@pytest.mark.slow
 def test_the_mte_inverse_fly_and_linear_files_have_the_documented_columns(tmp_path):
     from cosim import fly, fly_study, inverse, inversefiles, mte
     from cosim.settings import PilotSettings

@@ -100,6 +100,7 @@ def test_compiled_run_returns_a_loop_run(pitch_fmu):
     assert np.array_equal(run.pilot_output_rad, hist.pilot_output_rad)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["pitch_fmu", "pitch_fmi3_fmu"])
 def test_preload_readies_the_very_loop_a_plant_runs(which, request):
     """In a fresh process, ``preload(*loop_kind(plant))`` compiles (or loads) the loop, and a

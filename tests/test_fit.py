@@ -150,6 +150,7 @@ def test_interrupted_fit_resumes_from_its_checkpoint(pitch_fmu, tmp_path):
     assert other.parameters != whole.parameters
 
 
+@pytest.mark.slow
 def test_time_limit_gives_the_best_so_far_marked_incomplete(pitch_fmu):
     import time as _time
 

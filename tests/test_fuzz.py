@@ -53,6 +53,7 @@ TOKENS = st.sampled_from(["0", "1", "2.5", "-3", "1e3", "1e400", "-1e400", "nan"
 @FUZZ
 @given(rows=st.lists(st.lists(TOKENS, min_size=0, max_size=4), min_size=0, max_size=12),
        header=st.booleans(), sep=st.sampled_from([",", ";", "\t"]), eol=st.sampled_from(["\n", "\r\n", "\r"]))
+@pytest.mark.slow
 def test_fuzz_load_csv_csv_like_text(tmp_path, rows, header, sep, eol):
     text = ("time,angle" + eol if header else "") + eol.join(sep.join(r) for r in rows)
     path = tmp_path / "r.csv"
@@ -87,6 +88,7 @@ def unsafe(name):
     return name.replace("\\", "/").startswith("/") or (len(name) > 1 and name[1] == ":") or ".." in parts
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:Duplicate name")
 @FUZZ
 @given(members=st.lists(st.tuples(NAMES, st.binary(max_size=64), st.booleans()), max_size=6))

@@ -39,6 +39,7 @@ def test_the_lynx_file_named_is_the_default_model():
     assert np.array_equal(Helicopter(aircraft=str(LYNX_FILE)).f(x, u), Helicopter().f(x, u))
 
 
+@pytest.mark.slow
 def test_inverse_simulation_flies_the_file_given(heavy):
     base = inverse.fly("side-step", 3)
     same = inverse.fly("side-step", 3, aircraft=str(LYNX_FILE))

@@ -27,6 +27,7 @@ def test_margins_of_an_integrator_with_delay_are_the_textbook_ones():
     assert m["gain_margin_dB"] == pytest.approx(20 * math.log10(math.pi / (2 * K * T)), abs=0.01)
 
 
+@pytest.mark.slow
 def test_margins_agree_with_python_control_on_the_exact_delay_response():
     import control as ct
 
@@ -171,6 +172,7 @@ def _nyquist_unstable_count(rec, p):
     return P - int(round(turns))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("axis", ["pitch", "roll", "yaw"])
 def test_exact_delay_poles_agree_with_pade_10_and_with_the_nyquist_count(axis, sideways_20kt_roll):
     from cosim.crossover import closed_loop_poles

@@ -92,6 +92,7 @@ def test_both_engines_fly_the_driven_nonlinear_plant_alike(name):
     assert master.vaf(a.reference_rad, a.response_rad) > 80.0
 
 
+@pytest.mark.slow
 def test_cosim_fit_on_the_nonlinear_fmu(tmp_path):
     inv = inverse.fly("quick-hop", 1)
     out = tmp_path / "fit"

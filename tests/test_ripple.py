@@ -39,6 +39,7 @@ def test_the_path_constraint_has_a_lightly_damped_pitch_zero_pair_near_5_rad_s(h
     assert any(7.5 < abs(z) < 9.5 for z in pairs)  # the roll pair
 
 
+@pytest.mark.slow
 def test_the_ripple_is_at_the_zero_frequency_and_does_not_move_with_the_method(hover_zeros):
     """Step and position-correction time constant leave the ripple alone: it is physics."""
     fp = mte.path("quick-hop", 1)
@@ -52,6 +53,7 @@ def test_the_ripple_is_at_the_zero_frequency_and_does_not_move_with_the_method(h
         assert other["band_rms_deg"] == pytest.approx(base["band_rms_deg"], rel=0.1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["quick-hop", "side-step"])
 def test_the_pilot_like_path_removes_two_thirds_of_the_level_1_ripple_on_the_path(name):
     exact = inverse.fly(name, 1)

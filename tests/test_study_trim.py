@@ -26,6 +26,7 @@ def _fake_case(mte_name, level, case_dir, options=None):
     return row
 
 
+@pytest.mark.slow
 def test_trim_sensitivity_flies_each_choice_once_and_reports_the_table(tmp_path, monkeypatch):
     monkeypatch.setattr(study_mod, "run_case", _fake_case)
     monkeypatch.setattr(executor, "mp_context", lambda: multiprocessing.get_context("fork"))
@@ -47,6 +48,7 @@ def test_trim_sensitivity_flies_each_choice_once_and_reports_the_table(tmp_path,
     assert "Sensitivity to the trim point" in (out / "report.html").read_text()
 
 
+@pytest.mark.slow
 def test_a_case_is_trimmed_where_its_options_say(tmp_path, monkeypatch):
     """run_case trims once at the chosen condition; the plant data say so."""
     from cosim import fmubuild
