@@ -32,6 +32,15 @@ def pitch_ref_fmu():
     return _fmu("heli_pitch_ref.fmu")
 
 
+@pytest.fixture(scope="module")
+def pitch_plant(pitch_fmu):
+    """The pitch FMU opened once for a test module (:class:`cosim.plant.Plant`)."""
+    from cosim.plant import Plant
+
+    with Plant(pitch_fmu) as p:
+        yield p
+
+
 @pytest.fixture(scope="session")
 def pitch_fmi3_fmu():
     """The native FMI 3.0 pitch plant."""

@@ -17,7 +17,6 @@ from cosim.errors import CosimError
 from cosim.fit.fdiff import ForwardDifferences
 from cosim.margins import PlantResponse, pilot_margins, unwrap_phase
 from cosim.pilot import loop_coefficients, zoh_delay_coefficients
-from cosim.plant import Plant
 from cosim.reference import builtin
 from cosim.units import DEG_PER_RAD
 
@@ -43,24 +42,18 @@ def test_tracking_cost_is_cost_on_to_the_bit():
     assert master.TrackingCost(w, r)(y32) == master.cost_on(w, r, y32)
 
 
-@pytest.fixture(scope="module")
-def plant(pitch_fmu):
-    with Plant(pitch_fmu) as p:
-        yield p
-
-
-def test_flight_flies_what_simulate_flies(plant):
+def test_flight_flies_what_simulate_flies(pitch_plant):
     ref = builtin()
     course = master.Course.of(ref, 0.01)
-    flight = master.Flight(plant, course)
+    flight = master.Flight(pitch_plant, course)
     for pilot in ((0.2, 0.35, 0.5), (0.3, 0.1, 1.0)):
-        a = master.simulate(plant, ref, *pilot)
+        a = master.simulate(pitch_plant, ref, *pilot)
         b = flight.fly(*pilot, 0.15, 0.1, 0.01)
         assert np.array_equal(a.response_rad, b.response_rad) and np.array_equal(a.pilot_output_rad,
                                                                                  b.pilot_output_rad)
         assert b.time_s is course.time_s and b.output_unit == a.output_unit
     with pytest.raises(CosimError, match="engine must be"):
-        master.Flight(plant, course, "turbo").fly(0.2, 0.35, 0.5, 0.15, 0.1, 0.01)
+        master.Flight(pitch_plant, course, "turbo").fly(0.2, 0.35, 0.5, 0.15, 0.1, 0.01)
 
 
 def test_simulation_board_is_marked_and_cleared_on_error():

@@ -15,15 +15,9 @@ from cosim.plant import Plant
 from cosim.reference import builtin, from_arrays
 
 
-@pytest.fixture(scope="module")
-def plant(pitch_fmu):
-    with Plant(pitch_fmu) as p:
-        yield p
-
-
-def test_history_shape_and_grid(plant):
+def test_history_shape_and_grid(pitch_plant):
     ref = builtin()
-    h = master.simulate(plant, ref, 0.2, 0.35, 0.5, step_s=0.01)
+    h = master.simulate(pitch_plant, ref, 0.2, 0.35, 0.5, step_s=0.01)
     n = int(round(ref.duration_s / 0.01)) + 1
     assert h.time_s.shape == h.reference_rad.shape == h.response_rad.shape == h.pilot_output_rad.shape == (n,)
     assert np.allclose(np.diff(h.time_s), 0.01)
@@ -32,19 +26,19 @@ def test_history_shape_and_grid(plant):
     assert h.response_rad[0] == 0.0 and h.pilot_output_rad[0] == 0.0
 
 
-def test_runs_are_repeatable_bit_for_bit(plant):
+def test_runs_are_repeatable_bit_for_bit(pitch_plant):
     ref = builtin()
-    a = master.simulate(plant, ref, 0.2, 0.35, 0.5)
-    master.simulate(plant, ref, 0.3, 0.1, 1.0)  # something else in between
-    b = master.simulate(plant, ref, 0.2, 0.35, 0.5)
+    a = master.simulate(pitch_plant, ref, 0.2, 0.35, 0.5)
+    master.simulate(pitch_plant, ref, 0.3, 0.1, 1.0)  # something else in between
+    b = master.simulate(pitch_plant, ref, 0.2, 0.35, 0.5)
     assert np.array_equal(a.response_rad, b.response_rad)
     assert np.array_equal(a.pilot_output_rad, b.pilot_output_rad)
 
 
-def test_loop_closes_around_the_plant(plant):
+def test_loop_closes_around_the_plant(pitch_plant):
     # the pilot output is exactly the pilot block driven by r - y, sample for sample
     ref = builtin()
-    h = master.simulate(plant, ref, 0.25, 0.3, 0.7, tau_s=0.137, step_s=0.01)
+    h = master.simulate(pitch_plant, ref, 0.25, 0.3, 0.7, tau_s=0.137, step_s=0.01)
     p = PrecisionPilot(0.25, 0.3, 0.7, tau_s=0.137, step_s=0.01)
     assert np.array_equal(p.run(h.reference_rad - h.response_rad), h.pilot_output_rad)
 
@@ -122,10 +116,10 @@ def test_inspect_lists_the_interface(pitch_fmu):
     assert [v["name"] for v in info["outputs"]] == ["theta"]
 
 
-def test_grid_refuses_too_short_reference(plant):
+def test_grid_refuses_too_short_reference(pitch_plant):
     ref = from_arrays([0, 0.005, 0.01], [0, 0, 0])
     with pytest.raises(CosimError, match="less than two communication steps"):
-        master.simulate(plant, ref, 0.2, 0.35, 0.5)
+        master.simulate(pitch_plant, ref, 0.2, 0.35, 0.5)
 
 
 def test_cost_is_the_normalised_integral_in_degrees():
