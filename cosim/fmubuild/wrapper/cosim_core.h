@@ -383,14 +383,35 @@ static int core_zoh(CoreState *s, double h) {
 
 /* x <- Phi x + Gamma [u; 1]; returns as core_step. */
 static int core_step_zoh(CoreState *s, double h) {
-    double xn[CORE_DIM(MODEL_NX)], t;
+    double xn[CORE_DIM(MODEL_NX)], v, t0, t1, t2, t3;
+    const double *p0, *p1, *p2, *p3, *g0, *g1, *g2, *g3;
     int i, j;
     if (s->zoh_h != h && core_zoh(s, h) != 0) return 1;
-    for (i = 0; i < MODEL_NX; i++) {
-        t = s->gam[i * (MODEL_NU + 1) + MODEL_NU];
-        for (j = 0; j < MODEL_NX; j++) t += s->phi[i * MODEL_NX + j] * s->x[j];
-        for (j = 0; j < MODEL_NU; j++) t += s->gam[i * (MODEL_NU + 1) + j] * s->u[j];
-        xn[i] = t;
+    /* Row i is c_i + Phi_i0 x_0 + ... + Gamma_i0 u_0 + ..., summed in that order. Four rows are
+     * summed at once, in registers: four independent chains the CPU overlaps, where one row
+     * at a time waits on each of its additions. Every row's operations and their order are
+     * those of a row-by-row sum, so the state is the same to the bit. */
+    for (i = 0; i + 4 <= MODEL_NX; i += 4) {
+        p0 = s->phi + i * MODEL_NX; p1 = p0 + MODEL_NX; p2 = p1 + MODEL_NX; p3 = p2 + MODEL_NX;
+        g0 = s->gam + i * (MODEL_NU + 1); g1 = g0 + MODEL_NU + 1; g2 = g1 + MODEL_NU + 1; g3 = g2 + MODEL_NU + 1;
+        t0 = g0[MODEL_NU]; t1 = g1[MODEL_NU]; t2 = g2[MODEL_NU]; t3 = g3[MODEL_NU];
+        for (j = 0; j < MODEL_NX; j++) {
+            v = s->x[j];
+            t0 += p0[j] * v; t1 += p1[j] * v; t2 += p2[j] * v; t3 += p3[j] * v;
+        }
+        for (j = 0; j < MODEL_NU; j++) {
+            v = s->u[j];
+            t0 += g0[j] * v; t1 += g1[j] * v; t2 += g2[j] * v; t3 += g3[j] * v;
+        }
+        xn[i] = t0; xn[i + 1] = t1; xn[i + 2] = t2; xn[i + 3] = t3;
+    }
+    for (; i < MODEL_NX; i++) {
+        p0 = s->phi + i * MODEL_NX;
+        g0 = s->gam + i * (MODEL_NU + 1);
+        t0 = g0[MODEL_NU];
+        for (j = 0; j < MODEL_NX; j++) t0 += p0[j] * s->x[j];
+        for (j = 0; j < MODEL_NU; j++) t0 += g0[j] * s->u[j];
+        xn[i] = t0;
     }
     for (i = 0; i < MODEL_NX; i++) {
         if (!isfinite(xn[i])) return 2;
