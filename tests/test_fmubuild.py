@@ -289,6 +289,28 @@ def test_fmpy_compile_rebuilds_the_binary_from_the_carried_sources(built, tmp_pa
         np.testing.assert_allclose(run_fmi3(rebuilt, u, steps), run_fmi3(built[name], u, steps), rtol=0, atol=1e-12)
 
 
+@pytest.mark.cbuild
+def test_the_paired_rows_step_is_the_row_by_row_step_to_the_bit(built, tmp_path):
+    """The exact step sums pairs of rows in vector lanes (cosim_core.h, core_step_zoh); the
+    same sources built with CORE_NO_PAIRS sum one row at a time: every output is the same."""
+    import subprocess
+
+    src = tmp_path / "unzipped"
+    extract(built["heli_pitch.fmu"], unzipdir=src)
+    so = src / "binaries" / "linux64" / "heli_pitch.so"
+    so.unlink()
+    sources = sorted(str(p) for p in (src / "sources").glob("*.c"))
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-std=c99", "-DCORE_NO_PAIRS", "-I", str(src / "sources"),
+                    "-o", str(so), *sources, "-lm"], check=True, capture_output=True)
+    shutil.make_archive(str(tmp_path / "rows"), "zip", src)
+    rows = tmp_path / "rows.fmu"
+    (tmp_path / "rows.zip").rename(rows)
+    _, _, paired = simulate(built["heli_pitch.fmu"])
+    _, _, by_row = simulate(rows)
+    assert np.ptp(paired) > 1e-3  # a response, not a plant at rest
+    assert np.array_equal(paired, by_row)
+
+
 def _write(tmp_path, **changes):
     data = json.loads(PITCH.read_text())
     data.update(changes)

@@ -70,6 +70,7 @@ typedef struct {
     double zoh_h; /* step (s) that phi and gam were computed for; 0: compute at the next step */
     double phi[CORE_DIM(MODEL_NX * MODEL_NX)];        /* row-major nx x nx */
     double gam[CORE_DIM(MODEL_NX * (MODEL_NU + 1))];  /* row-major nx x (nu + 1), last column c */
+    double zcol[CORE_DIM(MODEL_NX * (MODEL_NX + MODEL_NU + 1))]; /* [Phi Gamma]: column j at j nx, c last */
 #endif
 #if MODEL_LTI && MODEL_AFFINE_OUTPUT
     int out_ok;                                       /* 1: cy, dy, ey hold the current parameters' */
@@ -376,42 +377,74 @@ static int core_zoh(CoreState *s, double h) {
     for (i = 0; i < MODEL_NX; i++) {
         for (j = 0; j < MODEL_NX; j++) s->phi[i * MODEL_NX + j] = e[i * n + j];
         for (j = 0; j <= MODEL_NU; j++) s->gam[i * (MODEL_NU + 1) + j] = e[i * n + MODEL_NX + j];
+        for (j = 0; j < n; j++) s->zcol[j * MODEL_NX + i] = e[i * n + j];
     }
     s->zoh_h = h;
     return 0;
 }
 
-/* x <- Phi x + Gamma [u; 1]; returns as core_step. */
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(CORE_NO_PAIRS)
+/* Two doubles, operated on lane by lane (SSE2 on x86-64, NEON on arm64): each lane's product
+ * and sum are the IEEE operations of a scalar double. */
+typedef double core_v2 __attribute__((vector_size(16)));
+#define CORE_PAIRS 1
+#else
+#define CORE_PAIRS 0
+#endif
+
+/* Rows i0 .. i0 + 2 k - 1 of xn = c + Phi x + Gamma u, k <= 4 pairs of rows at once. */
+#if CORE_PAIRS
+static void core_zoh_rows(const CoreState *s, int i0, int k, double *xn) {
+    const int nz = MODEL_NX + MODEL_NU;
+    const double *col = s->zcol + i0;
+    core_v2 a0, a1, a2, a3, v;
+    int j;
+    a0 = a1 = a2 = a3 = (core_v2){0.0, 0.0};
+    memcpy(&a0, col + nz * MODEL_NX, sizeof a0);
+    if (k > 1) memcpy(&a1, col + nz * MODEL_NX + 2, sizeof a1);
+    if (k > 2) memcpy(&a2, col + nz * MODEL_NX + 4, sizeof a2);
+    if (k > 3) memcpy(&a3, col + nz * MODEL_NX + 6, sizeof a3);
+    for (j = 0; j < nz; j++, col += MODEL_NX) {
+        core_v2 c0, c1, c2, c3;
+        double z = j < MODEL_NX ? s->x[j] : s->u[j - MODEL_NX];
+        v = (core_v2){z, z};
+        memcpy(&c0, col, sizeof c0);
+        a0 += c0 * v;
+        if (k > 1) { memcpy(&c1, col + 2, sizeof c1); a1 += c1 * v; }
+        if (k > 2) { memcpy(&c2, col + 4, sizeof c2); a2 += c2 * v; }
+        if (k > 3) { memcpy(&c3, col + 6, sizeof c3); a3 += c3 * v; }
+    }
+    memcpy(xn, &a0, sizeof a0);
+    if (k > 1) memcpy(xn + 2, &a1, sizeof a1);
+    if (k > 2) memcpy(xn + 4, &a2, sizeof a2);
+    if (k > 3) memcpy(xn + 6, &a3, sizeof a3);
+}
+#endif
+
+/* x <- Phi x + Gamma [u; 1]; returns as core_step.
+ *
+ * Row i is c_i + Phi_i0 x_0 + ... + Gamma_i0 u_0 + ..., summed in that order. The rows are
+ * summed side by side (pairs of rows in the two lanes of a vector, up to eight rows at once),
+ * as independent chains of additions, where one row at a time waits on each of its additions.
+ * Every row's operations and their order are those of a row-by-row sum (no fused multiply-add,
+ * no reassociation), so the state is the same to the bit. */
 static int core_step_zoh(CoreState *s, double h) {
-    double xn[CORE_DIM(MODEL_NX)], v, t0, t1, t2, t3;
-    const double *p0, *p1, *p2, *p3, *g0, *g1, *g2, *g3;
+    double xn[CORE_DIM(MODEL_NX)], t;
     int i, j;
     if (s->zoh_h != h && core_zoh(s, h) != 0) return 1;
-    /* Row i is c_i + Phi_i0 x_0 + ... + Gamma_i0 u_0 + ..., summed in that order. Four rows are
-     * summed at once, in registers: four independent chains the CPU overlaps, where one row
-     * at a time waits on each of its additions. Every row's operations and their order are
-     * those of a row-by-row sum, so the state is the same to the bit. */
-    for (i = 0; i + 4 <= MODEL_NX; i += 4) {
-        p0 = s->phi + i * MODEL_NX; p1 = p0 + MODEL_NX; p2 = p1 + MODEL_NX; p3 = p2 + MODEL_NX;
-        g0 = s->gam + i * (MODEL_NU + 1); g1 = g0 + MODEL_NU + 1; g2 = g1 + MODEL_NU + 1; g3 = g2 + MODEL_NU + 1;
-        t0 = g0[MODEL_NU]; t1 = g1[MODEL_NU]; t2 = g2[MODEL_NU]; t3 = g3[MODEL_NU];
-        for (j = 0; j < MODEL_NX; j++) {
-            v = s->x[j];
-            t0 += p0[j] * v; t1 += p1[j] * v; t2 += p2[j] * v; t3 += p3[j] * v;
-        }
-        for (j = 0; j < MODEL_NU; j++) {
-            v = s->u[j];
-            t0 += g0[j] * v; t1 += g1[j] * v; t2 += g2[j] * v; t3 += g3[j] * v;
-        }
-        xn[i] = t0; xn[i + 1] = t1; xn[i + 2] = t2; xn[i + 3] = t3;
+    i = 0;
+#if CORE_PAIRS
+    for (; i + 2 <= MODEL_NX; i += 8) {
+        int pairs = (MODEL_NX - i) / 2;
+        core_zoh_rows(s, i, pairs > 4 ? 4 : pairs, xn + i);
+        if (pairs < 4) { i += 2 * pairs; break; }
     }
+#endif
     for (; i < MODEL_NX; i++) {
-        p0 = s->phi + i * MODEL_NX;
-        g0 = s->gam + i * (MODEL_NU + 1);
-        t0 = g0[MODEL_NU];
-        for (j = 0; j < MODEL_NX; j++) t0 += p0[j] * s->x[j];
-        for (j = 0; j < MODEL_NU; j++) t0 += g0[j] * s->u[j];
-        xn[i] = t0;
+        t = s->gam[i * (MODEL_NU + 1) + MODEL_NU];
+        for (j = 0; j < MODEL_NX; j++) t += s->phi[i * MODEL_NX + j] * s->x[j];
+        for (j = 0; j < MODEL_NU; j++) t += s->gam[i * (MODEL_NU + 1) + j] * s->u[j];
+        xn[i] = t;
     }
     for (i = 0; i < MODEL_NX; i++) {
         if (!isfinite(xn[i])) return 2;
