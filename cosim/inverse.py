@@ -345,10 +345,39 @@ def solve(fp: mte.FlightPath, model=None, step_s=DEFAULT_STEP_S, *, substeps=1,
         controls[k + 1], states[k + 1], pos[k + 1] = u, X[:11], X[11:]
         iters[k + 1], resid[k + 1] = it, err
 
+    return _result(fp, h, trim, t, controls, states, pos, iters, resid, n_jac)
+
+
+def _result(fp, h, trim, t, controls, states, pos, iters, resid, n_jac):
     for a in (t, controls, states, pos, iters, resid):
         a.setflags(write=False)  # results are cached and shared: keep them intact
     return InverseResult(fp.name, fp.level, fp.axis, h, fp, trim, t, controls, states, pos,
                          iters, resid, n_jac)
+
+
+def solved(result):
+    """What :func:`solve` computed for ``result`` without its path (which holds functions): plain
+    values and arrays that pickle, for :func:`give` in another process."""
+    return (result.step_s, result.trim, result.time_s, result.controls_rad, result.states, result.position_m,
+            result.iterations, result.residual, result.jacobians)
+
+
+def give(data, name, level, step_s=None, *, smoothing_s=0.0, aircraft=None, **overrides):
+    """Let this process's next :func:`fly` of these arguments take ``data`` (:func:`solved` of that
+    flight, flown in another process: :mod:`cosim.preflight`) instead of flying it; the path is
+    made here, as :func:`fly` makes it, so the result is the one :func:`fly` would return."""
+    _given[_key(name, level, step_s, smoothing_s, aircraft, overrides)] = data
+
+
+#: flights given by give(), by fly()'s cache key, each taken once
+_given = {}
+
+
+def _key(name, level, step_s, smoothing_s, aircraft, overrides):
+    key = mte.canonical_name(name)
+    params = mte.parameters(key, level, **overrides)
+    step = DEFAULT_STEP_S if step_s is None else float(step_s)
+    return key, int(level), step, tuple(sorted(params.items())), float(smoothing_s), aircraft_key(aircraft)
 
 
 def _residual(X, want, k, tau_pos_s, tau_psi_s):
@@ -371,11 +400,7 @@ def fly(name: str, level: int, step_s: float | None = None, *, smoothing_s: floa
     4 ``smoothing_s`` (:func:`cosim.ripple.smoothed_path`; it keeps the inverse off the
     lightly damped zero dynamics that make the exact path's attitude ripple). 0: the exact
     path (the published method)."""
-    key = mte.canonical_name(name)
-    params = mte.parameters(key, level, **overrides)
-    step = DEFAULT_STEP_S if step_s is None else float(step_s)
-    return _fly_cached(key, int(level), step, tuple(sorted(params.items())), float(smoothing_s),
-                       aircraft_key(aircraft))
+    return _fly_cached(*_key(name, level, step_s, smoothing_s, aircraft, overrides))
 
 
 @lru_cache(maxsize=32)
@@ -385,6 +410,9 @@ def _fly_cached(key, level, step, items, smoothing_s=0.0, aircraft=None):
         from cosim.ripple import smoothed_path
 
         fp = smoothed_path(fp, smoothing_s)
+    given = _given.pop((key, level, step, items, smoothing_s, aircraft), None)
+    if given is not None:
+        return _result(fp, *given[:2], *map(np.array, given[2:8]), given[8])
     return solve(fp, model=default_model(aircraft=aircraft), step_s=step)
 
 

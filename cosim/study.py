@@ -50,6 +50,7 @@ from cosim.caseplant import build_case_fmu, case_plant, characteristic_condition
 from cosim.cases import (METHODS, STATUS_INFEASIBLE, STATUS_OK, case_dir_name, case_finished, case_status, collect_table,
                          load_cases, longest_first, parse_methods, sensitivity_table)
 from cosim.errors import CosimError
+from cosim import preflight
 from cosim.executor import CRASHED, HUNG, STOPPED, run_jobs
 from cosim.fit.bounds import Bounds
 from cosim.margins import ADEQUATE_GAIN_MARGIN_DB, ADEQUATE_PHASE_MARGIN_DEG
@@ -128,6 +129,7 @@ def run_case(mte_name, level, case_dir, options=None):
     name = mte.canonical_name(mte_name)
     axis = mte.axis_of(name)
 
+    preflight.take(name, level, options.path_smoothing_s, options.aircraft)  # flown ahead, if it was
     flown = inverse.fly(name, level, smoothing_s=options.path_smoothing_s, aircraft=options.aircraft)
     inversefiles.write(flown, out)
     ripple = ripple_measures(flown)
@@ -294,7 +296,7 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
              for folder, opts, run_cases in runs]
     deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
     # the idle core's work (cosim.warmup): the GUID check and the pre-build beside preload
-    helper = prebuild(runs, todos, options) if scheduler is None else None
+    helper = prebuild(runs, todos, options, ahead=max(1, int(workers))) if scheduler is None else None
     draw = None
     try:
         if scheduler is None and any(todos):
@@ -303,6 +305,9 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
             fmu = (helper and checked_fmu(helper)) or study_fmu(out, aircraft=options.aircraft)
             options = replace(options, nonlinear_fmu=fmu)
             runs = [(folder, replace(opts, nonlinear_fmu=fmu), c) for folder, opts, c in runs]
+        if helper is not None:  # the cases start: they take its flights (cosim.preflight), it takes idle CPU
+            preflight.use(helper.scratch)
+            helper.idle()
         if scheduler is None and todos[0]:
             draw = drawer()
         progress = progress or (lambda done, total, name, failed: None)
@@ -327,6 +332,7 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
         table = _write_all(out, cases, runs, options, incomplete, trim_sensitivity, drawn,
                            1 if scheduler is not None else max(1, int(workers)))
     finally:
+        preflight.use(None)
         gc.unfreeze()
         for process in (helper, draw):
             if process is not None:

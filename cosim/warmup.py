@@ -7,7 +7,9 @@ helpers use it:
 
 - the **pre-build** (:func:`prebuild`), started first thing: the nonlinear FMU's GUID check
   (:func:`cosim.fly_study.current_fmu`: its sources are generated again to be hashed,
-  0.3-0.4 s), whose answer the parent reads after preload; then each case's plant made and
+  0.3-0.4 s), whose answer the parent reads after preload; then the inverse simulations of the
+  first cases, flown while the parent is still busy (:mod:`cosim.preflight`: one 1.0-1.3 s
+  flight fits in that time); then each case's plant made and
   its FMU built into a scratch folder, in the order the cases will run
   (:func:`cosim.caseplant.case_plant` and :func:`cosim.caseplant.build_case_fmu`, what the
   case itself calls), so that each case finds every compiled object of its FMU in the object
@@ -78,23 +80,29 @@ def preload(engine="auto"):
     gc.freeze()
 
 
-def prebuild(runs, todos, options):
+def prebuild(runs, todos, options, ahead=2):
     """The pre-build :class:`Helper` of a study: the GUID check when the study finds its
-    nonlinear FMU (``options.nonlinear_fmu`` None; :func:`checked_fmu` gives the answer), and
-    the pre-build of every case to run, in the order they run, when there is an object cache
-    to fill (:func:`cosim.fmubuild.compiler.cache_dir`); None when it has nothing to do.
-    ``runs`` are the study's ``(folder, options, cases)``, ``todos`` the cases of each to run."""
+    nonlinear FMU (``options.nonlinear_fmu`` None; :func:`checked_fmu` gives the answer), the
+    inverse simulations of the cases to run (:func:`cosim.preflight.fly_ahead`: the first
+    ``ahead``, those the workers start with, at the study's priority until :meth:`Helper.idle`),
+    and the pre-build of every case to run when there is an object cache to fill
+    (:func:`cosim.fmubuild.compiler.cache_dir`), all in the order the cases run; None when it
+    has nothing to do. ``runs`` are the study's ``(folder, options, cases)``, ``todos`` the
+    cases of each to run. The cases take the flights from :attr:`Helper.scratch`
+    (:func:`cosim.preflight.use`)."""
     from cosim import mte
     from cosim.cases import case_dir_name, longest_first
     from cosim.fmubuild.compiler import cache_dir
 
-    jobs = [(*c, mte.axis_of(c[0]), opts.trim, str(Path(folder) / case_dir_name(*c)))
-            for (folder, opts, _), todo in zip(runs, todos) for c in longest_first(todo)] if cache_dir() else []
+    build = cache_dir() is not None
+    jobs = [(*c, mte.axis_of(c[0]), opts.trim, str(Path(folder) / case_dir_name(*c)), k == 0, build)
+            for k, ((folder, opts, _), todo) in enumerate(zip(runs, todos)) for c in longest_first(todo)]
     check = options.nonlinear_fmu is None
     if not (jobs or check):
         return None
     scratch = tempfile.mkdtemp(prefix="cosim-prebuild-")
-    helper = Helper(_prebuild_main, jobs, options.aircraft, check, scratch, scratch=scratch)
+    helper = Helper(_prebuild_main, jobs, options.aircraft, options.path_smoothing_s, check, int(ahead), scratch,
+                    scratch=scratch)
     if check:
         helper.ask("fmu")
     return helper
@@ -171,6 +179,13 @@ class Helper:
 
     pid = property(lambda self: self._proc.pid, doc="The helper's process id (and its process group's).")
 
+    def idle(self):
+        """From now on the helper (and what it started) takes only CPU no one else wants (``nice 19``)."""
+        try:
+            os.setpriority(os.PRIO_PGRP, self.pid, 19)
+        except (OSError, AttributeError):
+            pass
+
     def ask(self, request):
         """Send ``request`` (a ``("fly", ...)`` request is sent; ``"fmu"`` is what it does first)."""
         if request != "fmu":
@@ -241,7 +256,7 @@ def _run(target, conn, nice, parent, *args):
     target(conn, *args)
 
 
-def _prebuild_main(conn, jobs, aircraft, check_fmu, scratch):
+def _prebuild_main(conn, jobs, aircraft, smoothing_s, check_fmu, ahead, scratch):
     from cosim.fmubuild.compiler import use_locks
 
     tempfile.tempdir = scratch  # the builds' temporary folders: removed with it, even if killed
@@ -254,11 +269,28 @@ def _prebuild_main(conn, jobs, aircraft, check_fmu, scratch):
         except Exception:  # noqa: BLE001 - the parent checks again, and fails as it would have
             answer = (False, None)
         conn.send(answer)
-    # the check is work the parent waits for; the builds are a head start, on CPU no one wants
+    # the check is work the parent waits for; so are the first cases' flights, on the core the
+    # parent's preload leaves idle (it lowers this process with Helper.idle when the cases start)
+    flights = [job for job in jobs if job[5]]
+    for job in flights[:ahead]:
+        _fly_ahead(job, scratch, smoothing_s, aircraft)
+    # the rest is a head start on CPU no one wants
     os.nice(19)
     use_locks(False)  # no case waits on a lock held by a process that may get no CPU
-    for job in jobs:
-        _prebuild(*job, aircraft=aircraft, scratch=scratch, started=started)
+    for k, (mte, level, axis, trim, case_dir, main, build) in enumerate(jobs):
+        if main and k >= ahead:
+            _fly_ahead(jobs[k], scratch, smoothing_s, aircraft)
+        if build:
+            _prebuild(mte, level, axis, trim, case_dir, aircraft=aircraft, scratch=scratch, started=started)
+
+
+def _fly_ahead(job, scratch, smoothing_s, aircraft):
+    from cosim.preflight import fly_ahead
+
+    try:
+        fly_ahead(scratch, job[0], job[1], smoothing_s, aircraft)
+    except Exception:  # noqa: BLE001 - a head start only: the case flies (and fails) on its own
+        pass
 
 
 def _draw_main(conn):

@@ -5,6 +5,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cosim import study as study_mod, warmup
@@ -96,11 +97,45 @@ def test_an_interrupt_or_an_error_in_the_study_kills_the_helper(tmp_path, monkey
     assert _gone(helper.pid) and not Path(helper.scratch).exists()
 
 
-def test_no_helper_without_an_object_cache_and_a_nonlinear_fmu_to_check(tmp_path, monkeypatch):
+def test_no_helper_without_a_case_to_run_and_a_nonlinear_fmu_to_check(tmp_path, monkeypatch):
     monkeypatch.setenv("COSIM_OBJECT_CACHE", "off")
     options = study_mod.StudyOptions(nonlinear_fmu="given.fmu")
     runs = [(tmp_path, options, [("quick-hop", 1)])]
-    assert warmup.prebuild(runs, [[("quick-hop", 1)]], options) is None
+    assert warmup.prebuild(runs, [[]], options) is None
+
+
+def test_a_flight_flown_ahead_is_the_flight_the_case_flies_to_the_bit(tmp_path, monkeypatch):
+    """Without an object cache the helper still flies the first cases' inverse simulations; a
+    case takes that flight (cosim.preflight) and gets what its own inverse.fly would give."""
+    from cosim import inverse, preflight
+
+    monkeypatch.setenv("COSIM_OBJECT_CACHE", "off")
+    options = study_mod.StudyOptions(nonlinear_fmu="given.fmu")
+    case = ("hover-turn", 1)
+    helper = warmup.prebuild([(tmp_path, options, [case])], [[case]], options, ahead=1)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(Path(helper.scratch).glob("inverse-*.pkl")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        preflight.use(helper.scratch)
+        inverse.clear_cache()
+        flying = []
+        monkeypatch.setattr(inverse, "solve", lambda *a, **k: flying.append(a) or pytest.fail("flew it again"))
+        assert preflight.take(*case)
+        taken = inverse.fly(*case)
+        assert not flying
+        assert not preflight.take("hover-turn", 2)  # not flown ahead: the case flies it (and says so)
+        assert list(Path(helper.scratch).glob("inverse-hover-turn-L2-*.taken"))
+    finally:
+        preflight.use(None)
+        helper.close()
+        monkeypatch.undo()
+        inverse.clear_cache()
+    own = inverse.fly(*case)
+    assert taken is not own and taken.path.name == own.path.name and taken.trim.x.tolist() == own.trim.x.tolist()
+    for name in ("time_s", "controls_rad", "states", "position_m", "iterations", "residual"):
+        assert np.array_equal(getattr(taken, name), getattr(own, name)) and not getattr(taken, name).flags.writeable
+    assert np.array_equal(taken.reference().angle_rad, own.reference().angle_rad)
 
 
 def test_an_mte_figure_is_asked_for_once_its_last_case_is_done(tmp_path):
