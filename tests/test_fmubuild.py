@@ -207,6 +207,36 @@ def test_get_set_state_and_reset_reproduce_the_run(built, name):
 
 
 @pytest.mark.cbuild
+def test_a_reset_keeps_what_the_parameters_give_only_while_they_are_the_same(built):
+    """After fmi2Reset the exact step's matrices (and the output's and substep's Jacobians) are
+    used again only for parameters equal to the bit to those they were made for: a run with
+    new parameters after a reset is a fresh instance's run with them, and one with the start
+    values again is the first run, every output the same."""
+    steps = np.full(400, STEP_S)
+    u = demand(np.arange(400) * STEP_S)
+    changed = {"T_act": 0.12, "den[2]": 0.5}
+
+    def fresh(params=None):
+        s = Slave2(built["heli_pitch.fmu"])
+        s.start(params)
+        y = s.run(u, steps, "theta")
+        s.close()
+        return y
+
+    s = Slave2(built["heli_pitch.fmu"])
+    runs = []
+    for params in (None, None, changed, changed, None):
+        s.s.reset()
+        s.start(params)
+        runs.append(s.run(u, steps, "theta"))
+    s.close()
+    first, other = fresh(), fresh(changed)
+    assert np.max(np.abs(first - other)) > 1e-4  # the parameters do change the run
+    for y, want in zip(runs, (first, first, other, other, first)):
+        np.testing.assert_array_equal(y, want)
+
+
+@pytest.mark.cbuild
 def test_changing_a_coefficient_in_the_modelica_source_changes_the_fmu(built, tmp_path):
     plant = load_plant(PITCH)
     mo, _ = write_axis_model(plant, tmp_path / "mo")

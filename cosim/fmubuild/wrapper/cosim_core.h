@@ -58,6 +58,36 @@
 #define VR_X0 ((unsigned)(MODEL_NU + MODEL_NY + MODEL_NP))
 #define VR_END ((unsigned)(MODEL_NU + MODEL_NY + MODEL_NP + MODEL_NX))
 
+#if MODEL_LTI
+/* What an LTI model computes from its parameters alone (its Jacobians are constant), with the
+ * parameters it was computed for. fmi2Reset/fmi3Reset keep it, and it is used again while the
+ * parameters are the same to the bit: a run after a reset (a fit makes tens of thousands)
+ * then costs no matrix exponential, output Jacobian or substep Jacobian, and computes nothing
+ * differently (the same function of the same bits). */
+typedef struct {
+    double zoh_h;                                     /* phi, gam, zcol hold for this step (0: none) */
+    double zoh_p[CORE_DIM(MODEL_NP)];                 /* ... and these parameters */
+    double phi[CORE_DIM(MODEL_NX * MODEL_NX)];        /* row-major nx x nx */
+    double gam[CORE_DIM(MODEL_NX * (MODEL_NU + 1))];  /* row-major nx x (nu + 1), last column c */
+    double zcol[CORE_DIM(MODEL_NX * (MODEL_NX + MODEL_NU + 1))]; /* [Phi Gamma]: column j at j nx, c last */
+#if MODEL_AFFINE_OUTPUT
+    int out_kept;                                     /* 1: cy, dy, ey hold for out_p */
+    double out_p[CORE_DIM(MODEL_NP)];
+    double cy[CORE_DIM(MODEL_NY * MODEL_NX)];         /* y = cy x + dy u + ey, row-major */
+    double dy[CORE_DIM(MODEL_NY * MODEL_NU)];
+    double ey[CORE_DIM(MODEL_NY)];
+#endif
+#ifndef MODEL_INIT
+    int sub_kept;                                     /* 1: h_sub holds for sub_p */
+    double sub_p[CORE_DIM(MODEL_NP)];
+    double h_sub;
+#endif
+} CoreKept;
+
+/* Whether parameters a and b are the same to the bit. */
+#define CORE_SAME_P(a, b) (memcmp((a), (b), sizeof(double) * (size_t)MODEL_NP) == 0)
+#endif
+
 /* Everything that get/set FMU state saves and restores. */
 typedef struct {
     unsigned magic;
@@ -67,16 +97,11 @@ typedef struct {
     double u[CORE_DIM(MODEL_NU)];
     double p[CORE_DIM(MODEL_NP)];
 #if MODEL_LTI
-    double zoh_h; /* step (s) that phi and gam were computed for; 0: compute at the next step */
-    double phi[CORE_DIM(MODEL_NX * MODEL_NX)];        /* row-major nx x nx */
-    double gam[CORE_DIM(MODEL_NX * (MODEL_NU + 1))];  /* row-major nx x (nu + 1), last column c */
-    double zcol[CORE_DIM(MODEL_NX * (MODEL_NX + MODEL_NU + 1))]; /* [Phi Gamma]: column j at j nx, c last */
+    double zoh_h; /* step (s) that k's phi and gam hold for now; 0: look at the next step */
+    CoreKept k;
 #endif
 #if MODEL_LTI && MODEL_AFFINE_OUTPUT
-    int out_ok;                                       /* 1: cy, dy, ey hold the current parameters' */
-    double cy[CORE_DIM(MODEL_NY * MODEL_NX)];         /* y = cy x + dy u + ey, row-major */
-    double dy[CORE_DIM(MODEL_NY * MODEL_NU)];
-    double ey[CORE_DIM(MODEL_NY)];
+    int out_ok;   /* 1: k's cy, dy, ey hold the current parameters' */
 #endif
 #if !MODEL_LTI
     /* outputs y of one evaluation at (yx, yu, yp): reading NY outputs after a step costs one
@@ -101,7 +126,13 @@ static CoreKind core_kind(unsigned vr, unsigned *index) {
 
 static void core_reset(CoreState *s) {
     int i;
+#if MODEL_LTI
+    CoreKept kept = s->k; /* zeros (nothing kept) in a new instance */
+#endif
     memset(s, 0, sizeof(*s));
+#if MODEL_LTI
+    s->k = kept;
+#endif
     s->magic = CORE_MAGIC;
     for (i = 0; i < MODEL_NX; i++) s->x[i] = model_x_start[i];
     for (i = 0; i < MODEL_NU; i++) s->u[i] = model_u_start[i];
@@ -138,6 +169,13 @@ static int core_set_substep(CoreState *s) {
     double w[CORE_DIM(MODEL_JAC_SZ_W)];
     double J[CORE_DIM(MODEL_NX * MODEL_NX)], norm = 0.0, row;
     int i, j;
+#if MODEL_LTI
+    if (s->k.sub_kept && CORE_SAME_P(s->k.sub_p, s->p)) {
+        core_params_changed(s);
+        s->h_sub = s->k.h_sub;
+        return 0;
+    }
+#endif
     arg[0] = s->x;
     arg[1] = s->u;
     arg[2] = s->p;
@@ -152,6 +190,11 @@ static int core_set_substep(CoreState *s) {
     core_params_changed(s); /* initialisation may have changed the parameters */
     s->h_sub = MODEL_SUBSTEP_MAX_S;
     if (norm * s->h_sub > MODEL_SUBSTEP_MAX_LAMBDA_H) s->h_sub = MODEL_SUBSTEP_MAX_LAMBDA_H / norm;
+#if MODEL_LTI
+    s->k.sub_kept = 1;
+    memcpy(s->k.sub_p, s->p, sizeof s->k.sub_p);
+    s->k.h_sub = s->h_sub;
+#endif
     return 0;
 #endif
 }
@@ -211,6 +254,7 @@ static int core_output_matrices(CoreState *s) {
     double C[CORE_DIM(MODEL_NY * MODEL_NX)], D[CORE_DIM(MODEL_NY * MODEL_NU)];
     double zx[CORE_DIM(MODEL_NX)], zu[CORE_DIM(MODEL_NU)], save_u[CORE_DIM(MODEL_NU)];
     int i, j, rc;
+    s->k.out_kept = 0;
     arg[0] = s->x;
     arg[1] = s->u;
     arg[2] = s->p;
@@ -221,14 +265,16 @@ static int core_output_matrices(CoreState *s) {
     memset(zu, 0, sizeof zu);
     memcpy(save_u, s->u, sizeof save_u);
     memcpy(s->u, zu, sizeof zu);
-    rc = core_eval(s, zx, NULL, s->ey);
+    rc = core_eval(s, zx, NULL, s->k.ey);
     memcpy(s->u, save_u, sizeof save_u);
     if (rc != 0) return 1;
     for (i = 0; i < MODEL_NY; i++) {
-        if (!isfinite(s->ey[i])) return 1;
-        for (j = 0; j < MODEL_NX; j++) s->cy[i * MODEL_NX + j] = C[i + j * MODEL_NY]; /* column-major in */
-        for (j = 0; j < MODEL_NU; j++) s->dy[i * MODEL_NU + j] = D[i + j * MODEL_NY];
+        if (!isfinite(s->k.ey[i])) return 1;
+        for (j = 0; j < MODEL_NX; j++) s->k.cy[i * MODEL_NX + j] = C[i + j * MODEL_NY]; /* column-major in */
+        for (j = 0; j < MODEL_NU; j++) s->k.dy[i * MODEL_NU + j] = D[i + j * MODEL_NY];
     }
+    memcpy(s->k.out_p, s->p, sizeof s->k.out_p);
+    s->k.out_kept = 1;
     s->out_ok = 1;
     return 0;
 }
@@ -241,10 +287,15 @@ static double core_output(CoreState *s, unsigned i) {
 #if MODEL_LTI && MODEL_AFFINE_OUTPUT
     double t;
     int j;
-    if (!s->out_ok && core_output_matrices(s) != 0) return NAN;
-    t = s->ey[i];
-    for (j = 0; j < MODEL_NX; j++) t += s->cy[i * MODEL_NX + j] * s->x[j];
-    for (j = 0; j < MODEL_NU; j++) t += s->dy[i * MODEL_NU + j] * s->u[j];
+    if (!s->out_ok) {
+        if (s->k.out_kept && CORE_SAME_P(s->k.out_p, s->p))
+            s->out_ok = 1;
+        else if (core_output_matrices(s) != 0)
+            return NAN;
+    }
+    t = s->k.ey[i];
+    for (j = 0; j < MODEL_NX; j++) t += s->k.cy[i * MODEL_NX + j] * s->x[j];
+    for (j = 0; j < MODEL_NU; j++) t += s->k.dy[i * MODEL_NU + j] * s->u[j];
     return t;
 #else
     if (!s->y_ok || memcmp(s->yx, s->x, sizeof s->yx) || memcmp(s->yu, s->u, sizeof s->yu)
@@ -374,11 +425,14 @@ static int core_zoh(CoreState *s, double h) {
         m[i * n + MODEL_NX + MODEL_NU] = f0[i] * h;
     }
     if (core_expm(n, m, e)) return 1;
+    s->k.zoh_h = 0.0; /* what k holds changes now */
     for (i = 0; i < MODEL_NX; i++) {
-        for (j = 0; j < MODEL_NX; j++) s->phi[i * MODEL_NX + j] = e[i * n + j];
-        for (j = 0; j <= MODEL_NU; j++) s->gam[i * (MODEL_NU + 1) + j] = e[i * n + MODEL_NX + j];
-        for (j = 0; j < n; j++) s->zcol[j * MODEL_NX + i] = e[i * n + j];
+        for (j = 0; j < MODEL_NX; j++) s->k.phi[i * MODEL_NX + j] = e[i * n + j];
+        for (j = 0; j <= MODEL_NU; j++) s->k.gam[i * (MODEL_NU + 1) + j] = e[i * n + MODEL_NX + j];
+        for (j = 0; j < n; j++) s->k.zcol[j * MODEL_NX + i] = e[i * n + j];
     }
+    memcpy(s->k.zoh_p, s->p, sizeof s->k.zoh_p);
+    s->k.zoh_h = h;
     s->zoh_h = h;
     return 0;
 }
@@ -396,7 +450,7 @@ typedef double core_v2 __attribute__((vector_size(16)));
 #if CORE_PAIRS
 static void core_zoh_rows(const CoreState *s, int i0, int k, double *xn) {
     const int nz = MODEL_NX + MODEL_NU;
-    const double *col = s->zcol + i0;
+    const double *col = s->k.zcol + i0;
     core_v2 a0, a1, a2, a3, v;
     int j;
     a0 = a1 = a2 = a3 = (core_v2){0.0, 0.0};
@@ -431,7 +485,12 @@ static void core_zoh_rows(const CoreState *s, int i0, int k, double *xn) {
 static int core_step_zoh(CoreState *s, double h) {
     double xn[CORE_DIM(MODEL_NX)], t;
     int i, j;
-    if (s->zoh_h != h && core_zoh(s, h) != 0) return 1;
+    if (s->zoh_h != h) {
+        if (s->k.zoh_h == h && CORE_SAME_P(s->k.zoh_p, s->p))
+            s->zoh_h = h; /* what it computed for these parameters before a reset */
+        else if (core_zoh(s, h) != 0)
+            return 1;
+    }
     i = 0;
 #if CORE_PAIRS
     for (; i + 2 <= MODEL_NX; i += 8) {
@@ -441,9 +500,9 @@ static int core_step_zoh(CoreState *s, double h) {
     }
 #endif
     for (; i < MODEL_NX; i++) {
-        t = s->gam[i * (MODEL_NU + 1) + MODEL_NU];
-        for (j = 0; j < MODEL_NX; j++) t += s->phi[i * MODEL_NX + j] * s->x[j];
-        for (j = 0; j < MODEL_NU; j++) t += s->gam[i * (MODEL_NU + 1) + j] * s->u[j];
+        t = s->k.gam[i * (MODEL_NU + 1) + MODEL_NU];
+        for (j = 0; j < MODEL_NX; j++) t += s->k.phi[i * MODEL_NX + j] * s->x[j];
+        for (j = 0; j < MODEL_NU; j++) t += s->k.gam[i * (MODEL_NU + 1) + j] * s->u[j];
         xn[i] = t;
     }
     for (i = 0; i < MODEL_NX; i++) {
