@@ -19,7 +19,7 @@ from cosim.report_inputs import (RIPPLE_TEXT, SENSITIVITY_FIELDS, SENSITIVITY_TE
 from cosim.report_inputs import format_cell as _fmt
 from cosim.results import atomic_write_text
 
-__all__ = ["markdown_table", "study_figures", "write_report", "trends", "published_trends", "two_estimates",
+__all__ = ["markdown_table", "write_report", "finished_rows", "method_column", "trends", "published_trends", "two_estimates",
            "software_versions", "sensitivity_markdown", "ripple_lines"]
 
 _SHOW = [("mte", "MTE", "{}"), ("level", "level", "{:.0f}"), ("axis", "axis", "{}"), ("method", "method", "{}"),
@@ -46,75 +46,12 @@ def markdown_table(table):
     return "\n".join(lines)
 
 
-def study_figures(out_dir, table, records):
-    """commands_<mte>.png (the levels' commands) and parameters.png in ``out_dir``.
-
-    Parameters
-    ----------
-    out_dir : path
-        Where the figures go.
-    table : pandas.DataFrame
-        The study table.
-    records : sequence of cosim.cases.CaseRecord
-        The cases in study order; a case's command is the reference of its history.
-
-    Returns
-    -------
-    list of str
-        The names of the figures written.
-    """
-    from cosim.figures import log_axes, save_png, subplots
-
-    out = Path(out_dir)
-    names = []
-    for mte in dict.fromkeys(r.mte for r in records):
-        fig, ax = subplots(figsize=(8, 4), dpi=100)
-        drawn = False
-        for r in sorted((r for r in records if r.mte == mte), key=lambda r: r.level):
-            if r.history is not None:
-                h = r.history.to_frame()
-                ax.plot(h.time, h.reference, label=f"level {r.level}")
-                drawn = True
-        if not drawn:
-            continue
-        axis = table.loc[table.mte == mte, "axis"].iloc[0]
-        ax.set_title(f"{mte}: {axis} attitude command (inverse simulation)")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("attitude change (deg)")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        name = f"commands_{mte}.png"
-        save_png(fig, out / name)
-        names.append(name)
-    ok = _finished(table)
-    if len(ok):
-        fig, axes = subplots(1, 4, figsize=(14, 3.8), dpi=100)
-        for col, ax, label in zip(("Kp", "TL", "TI", "cost"), axes, ("Kp (-)", "TL (s)", "TI (s)", "cost J (deg^2)")):
-            for i, (mte, group) in enumerate(ok.groupby("mte", sort=False)):
-                for method, style in (("tracking", "o-"), ("margin", "s--")):
-                    g = group[_method(group) == method].sort_values("level")
-                    if len(g):
-                        ax.plot(g.level, g[col].astype(float), style, color=f"C{i}", label=f"{mte} ({method})")
-            ax.set_xlabel("level")
-            ax.set_xticks(list(dict.fromkeys(r.level for r in records)))
-            ax.set_ylabel(label)
-            ax.grid(True, alpha=0.3)
-        axes[0].legend(fontsize=6)
-        axes[3].set_yscale("log")
-        log_axes(axes[3])
-        fig.suptitle("solid: tracking-only estimate (published method); dashed: margin-constrained estimate", fontsize=9)
-        fig.tight_layout()
-        save_png(fig, out / "parameters.png")
-        names.append("parameters.png")
-    return names
-
-
-def _method(table):
+def method_column(table):
+    """The table's ``method`` column (``tracking`` for a table without one)."""
     return table["method"] if "method" in table else "tracking"
 
 
-def _finished(table):
+def finished_rows(table):
     """The rows with a result: ``ok``, and ``infeasible`` margin rows (their best reachable pilot)."""
     return table[table.status.isin(["ok", "infeasible"])]
 
@@ -123,8 +60,8 @@ def trends(table, method="tracking"):
     """One sentence per MTE: how cost, Kp, TL and TI move from the lowest to the highest level
     (for one estimate, ``method``)."""
     lines = []
-    ok = _finished(table)
-    ok = ok[_method(ok) == method]
+    ok = finished_rows(table)
+    ok = ok[method_column(ok) == method]
     for mte, group in ok.groupby("mte", sort=False):
         g = group.sort_values("level")
         if len(g) < 2:
@@ -159,8 +96,8 @@ def trends(table, method="tracking"):
 def published_trends(table, method):
     """Which of the published trends (cost falls, gain rises, lead falls from level 1 to 3; lag
     at its lower bound) the estimate ``method`` reproduces, one line each."""
-    ok = _finished(table)
-    ok = ok[_method(ok) == method]
+    ok = finished_rows(table)
+    ok = ok[method_column(ok) == method]
     checks = [("cost falls", "cost", lambda a, b: b < a), ("gain rises", "Kp", lambda a, b: b > a),
               ("lead falls", "TL", lambda a, b: b < a)]
     lines = []
@@ -179,7 +116,7 @@ def two_estimates(table):
     if "method" not in table or not (table.method == "margin").any():
         return []
     lines = []
-    done = _finished(table)
+    done = finished_rows(table)
     for (mte, level), g in done.groupby(["mte", "level"], sort=False):
         t, m = g[g.method == "tracking"], g[g.method == "margin"]
         if not len(t) or not len(m):
@@ -392,45 +329,3 @@ def write_report(out_dir, table, records, figures, options, incomplete=False, se
     parts.append("</body></html>")
     atomic_write_text(out / "report.html", "\n".join(parts) + "\n")
     return out / "report.md", out / "report.html"
-
-
-
-
-def draw_figures(out_dir, table, records, workers=1, drawn=None):
-    """Every figure of the study folder: :func:`study_figures` and, per MTE,
-    :func:`cosim.fly_study.figures`, as jobs on ``workers`` processes (1: here, one after the
-    other); the names written, in that order.
-
-    Drawing is most of the time the study spends after its last case; the figures are
-    independent of each other, so they are drawn at once on every core. ``drawn`` maps an MTE
-    to a callable giving the names of its figure of flights drawn already (the study draws
-    one as soon as the MTE's cases are done, while its last cases run); a callable that gives
-    None (drawing failed there) has it drawn here.
-    """
-    from cosim.errors import CosimError
-    from cosim.executor import OK, run_jobs
-
-    drawn = drawn or {}
-    mtes = list(dict.fromkeys(r.mte for r in records))
-    jobs = [(None,)] + [(mte,) for mte in mtes if mte not in drawn]
-    names = {}
-    for run in run_jobs(_figure_job, jobs, common=(str(out_dir), table, list(records)), workers=workers):
-        if run.status != OK:
-            raise CosimError(f"drawing the study's figures failed: its process {run.status} ({run.reason})")
-        names[jobs[run.index][0]] = run.value
-    for mte in drawn:
-        if mte in mtes:
-            names[mte] = drawn[mte]()
-            if names[mte] is None:
-                names[mte] = _figure_job(str(out_dir), table, list(records), mte)
-    return [name for key in [None] + mtes for name in names[key]]
-
-
-def _figure_job(out_dir, table, records, mte):
-    """One job of :func:`draw_figures`: the study's own figures (``mte`` None) or one MTE's
-    flights on the nonlinear aircraft."""
-    if mte is None:
-        return study_figures(out_dir, table, records)
-    from cosim.fly_study import figures
-
-    return figures(out_dir, [r for r in records if r.mte == mte])

@@ -342,7 +342,7 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
 
 def _write_all(out, cases, runs, options, incomplete, trim_sensitivity, drawn, workers):
     """The end of :func:`run_study`: every case's record, the table, the sensitivity table, the
-    figures (those of ``drawn`` made already, :func:`cosim.report.draw_figures`) and the report."""
+    figures (those of ``drawn`` made already, :func:`cosim.study_figures.draw_figures`) and the report."""
     records = load_cases(out, cases)
     table = collect_table(records)
     sensitivity = None
@@ -421,10 +421,10 @@ def _run_cases(todo, out, options, workers, scheduler, progress, done, total, ti
 
 def write_outputs(out_dir, table, records, options, incomplete=False, sensitivity=None, workers=1, drawn=None):
     """table.csv, table.md, figures (drawn on ``workers`` processes, but for those of ``drawn``,
-    see :func:`cosim.report.draw_figures`) and the report, from the table and the case records
+    see :func:`cosim.study_figures.draw_figures`) and the report, from the table and the case records
     (:class:`cosim.cases.CaseRecord`, in study order); with a ``sensitivity`` table
     (:func:`cosim.cases.sensitivity_table`) also sensitivity.csv and sensitivity.md."""
-    from cosim import report
+    from cosim import report, study_figures
 
     out = Path(out_dir)
     tmp = out / ".table.csv.tmp"
@@ -434,5 +434,5 @@ def write_outputs(out_dir, table, records, options, incomplete=False, sensitivit
     if sensitivity is not None:
         sensitivity.to_csv(out / "sensitivity.csv", index=False, float_format="%.6g")
         atomic_write_text(out / "sensitivity.md", report.sensitivity_markdown(sensitivity) + "\n")
-    figures = report.draw_figures(out, table, records, workers, drawn=drawn)
+    figures = study_figures.draw_figures(out, table, records, workers, drawn=drawn)
     report.write_report(out, table, records, figures, asdict(options), incomplete=incomplete, sensitivity=sensitivity)

@@ -20,8 +20,8 @@ helpers use it:
   cache's locks, so that no case ever waits for an object a starved process is compiling (it
   compiles its own), and it passes over a case whose own build has started;
 - the **drawer** (:func:`drawer`), forked after preload at the lowest priority: each MTE's
-  figure of flights on the nonlinear aircraft (:func:`cosim.fly_study.figures`), drawn as
-  soon as that MTE's cases are done, while the last cases run (:func:`early_figures`); one it
+  figures, its command and its flights on the nonlinear aircraft
+  (:func:`cosim.study_figures.mte_figures`), drawn as soon as that MTE's cases are done, while the last cases run (:func:`early_figures`); one it
   has not drawn by the time the study wants it is drawn by the study itself.
 
 A helper runs in a process group of its own, so that it and the compilers it starts are
@@ -123,11 +123,11 @@ def drawer():
 
 def early_figures(helper, out, cases, todo):
     """``(drawn, finished)``: ``finished(case)``, told of each case of ``todo`` that ends, asks
-    the drawer ``helper`` for the MTE's figure of flights (:func:`cosim.fly_study.figures`, of
+    the drawer ``helper`` for the MTE's figures (:func:`cosim.study_figures.mte_figures`, of
     all its ``cases`` in the study folder ``out``) once the last of them is done; ``drawn``
     maps those MTEs to a callable giving the names drawn, or None when the drawer failed or did
     not answer within :data:`FIGURE_WAIT_S` (then it is stopped: the caller draws them), for
-    :func:`cosim.report.draw_figures`."""
+    :func:`cosim.study_figures.draw_figures`."""
     drawn, waiting = {}, {}
     for case in todo:
         waiting.setdefault(case[0], set()).add(case)
@@ -295,7 +295,7 @@ def _fly_ahead(job, scratch, smoothing_s, aircraft):
 
 def _draw_main(conn):
     from cosim.cases import load_cases
-    from cosim.fly_study import figures
+    from cosim.study_figures import mte_figures
 
     while True:
         try:
@@ -306,7 +306,7 @@ def _draw_main(conn):
             return
         _, out_dir, mte, levels = request
         try:
-            answer = (True, figures(out_dir, load_cases(out_dir, [(mte, lv) for lv in levels])))
+            answer = (True, mte_figures(out_dir, load_cases(out_dir, [(mte, lv) for lv in levels])))
         except Exception:  # noqa: BLE001 - the parent draws them itself
             answer = (False, None)
         conn.send(answer)

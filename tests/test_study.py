@@ -291,7 +291,9 @@ def test_the_report_is_made_from_records_alone(tmp_path):
     table = collect_table(records)
     assert list(table.status) == ["ok", "not run", "ok", "not run", "failed", "failed"]
     assert list(table.method) == ["tracking", "margin"] * 3
-    figures = report.study_figures(tmp_path, table, records)
+    from cosim.study_figures import study_figures
+
+    figures = study_figures(tmp_path, table, records)
     assert figures == ["commands_quick-hop.png", "parameters.png"]
     for f in figures:
         assert (tmp_path / f).stat().st_size > 5000
@@ -308,33 +310,34 @@ def test_the_report_is_made_from_records_alone(tmp_path):
 def test_the_figures_drawn_on_two_processes_are_those_drawn_here(study):
     """draw_figures on two workers writes the same files, in the same order, as one after the
     other in this process: the jobs split the work, not the content."""
-    from cosim import report
     from cosim.cases import collect_table, load_cases
+    from cosim.study_figures import draw_figures
 
     out, _ = study
     records = load_cases(out, [(m, lv) for m in MTES for lv in (1, 2, 3)])
     table = collect_table(records)
-    here = report.draw_figures(out, table, records, workers=1)
+    here = draw_figures(out, table, records, workers=1)
     drawn_here = {name: (out / name).read_bytes() for name in here}
     assert here[:5] == [f"commands_{m}.png" for m in MTES] + ["parameters.png"]
     assert here[5:] == [f"fly_{m}.png" for m in MTES]
-    assert report.draw_figures(out, table, records, workers=2) == here
+    assert draw_figures(out, table, records, workers=2) == here
     assert {name: (out / name).read_bytes() for name in here} == drawn_here
 
 
 @pytest.mark.slow
 def test_the_fly_figures_drawn_early_by_the_helper_are_those_drawn_at_the_end(study, monkeypatch):
-    """The study's helper draws each MTE's fly figure once its cases are done; draw_figures then
-    draws the rest: the same files, the same names in the same order; a figure the helper could
-    not draw (its answer None) is drawn at the end."""
-    from cosim import report, warmup
+    """The study's helper draws each MTE's command and fly figures once its cases are done;
+    draw_figures then draws the rest: the same files, the same names in the same order; a
+    figure the helper could not draw (its answer None) is drawn at the end."""
+    from cosim import warmup
     from cosim.cases import collect_table, load_cases
+    from cosim.study_figures import draw_figures
 
     monkeypatch.setenv("COSIM_OBJECT_CACHE", "off")
     out, _ = study
     records = load_cases(out, [(m, lv) for m in MTES for lv in (1, 2, 3)])
     table = collect_table(records)
-    here = report.draw_figures(out, table, records, workers=1)
+    here = draw_figures(out, table, records, workers=1)
     drawn_here = {name: (out / name).read_bytes() for name in here}
     for name in here:
         (out / name).unlink()
@@ -345,7 +348,7 @@ def test_the_fly_figures_drawn_early_by_the_helper_are_those_drawn_at_the_end(st
             finished(case)  # the last two MTEs' figures asked for
         assert sorted(drawn) == sorted(MTES[2:])
         drawn[MTES[1]] = lambda: None  # failed there: drawn here
-        assert report.draw_figures(out, table, records, workers=2, drawn=drawn) == here
+        assert draw_figures(out, table, records, workers=2, drawn=drawn) == here
     assert {name: (out / name).read_bytes() for name in here} == drawn_here
 
 
