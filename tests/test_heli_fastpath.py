@@ -102,3 +102,50 @@ def test_vortex_ring_inflow_equals_its_generic_form_bit_for_bit():
             inside += vrs.vrs_weight(math.copysign(1.0, ct) * mu_z / nh, mu / nh) > 0.0
         assert _same(vrs.inflow(ct, mu, mu_z), vrs._inflow(ct, mu, mu_z)), (ct, mu, mu_z)
     assert inside > 3000  # the blend and Leishman's curve are exercised, not only Glauert's root
+
+
+def test_rotor_kernels_equal_their_numpy_expressions_bit_for_bit(heli):
+    """flap_rows and load_rows give each row's numpy expression (the one written beside it in
+    cosim/heli/rotor_kernels.py) to the bit, on random inputs with zeros of both signs."""
+    from cosim.heli import rotor_kernels as K
+
+    rotor = heli.main_rotor
+    s, c, r, tr = rotor._s, rotor._c, rotor._r, rotor._tr
+    rs, rc, cc, sc = r * s, r * c, c * c, s * c
+    buf = np.zeros((K.ROWS, s.size))
+    K.constant_rows(buf, s, c, r, tr)
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        a = rng.normal(0.0, 0.3, 12) * (rng.random(12) < 0.85)
+        a[rng.random(12) < 0.05] = -0.0
+        mu, pbar, qbar, th0, th1s, th1c, lam, lam1c, b0, b1c, b1s, dl = a.tolist()
+        K.flap_rows(buf, mu, pbar, qbar, th0, th1s, th1c)
+        uT = mu * s + r
+        W = np.array([mu * c, -rs + mu * cc, rc + mu * sc])
+        upq = -(pbar * rs + qbar * rc)
+        theta = tr + th0 + th1c * c + th1s * s
+        want = {K.UTW: uT * W, K.UT2T: uT * uT * theta, K.UTP: uT * upq, K.UT: uT, K.UTRC: uT * rc,
+                K.W: W, K.UPQ: upq, K.THETA: theta}
+        for row, v in want.items():
+            assert _same(buf[row:row + len(np.atleast_2d(v))], np.atleast_2d(v)), row
+        bW = np.array([b0, b1c, b1s]).dot(W)
+        K.load_rows(buf, bW, lam, lam1c, b0, b1c, b1s, dl)
+        uP = lam + lam1c * rc + upq + bW
+        ell = uT * uT * theta - uP * uT
+        d = uP * uT * theta - uP * uP + uT * dl * uT
+        bl = (b0 + b1c * c + b1s * s) * ell
+        for row, v in ((K.EX, bl * c - d * s), (K.EY, -bl * s - d * c), (K.DR, r * d)):
+            assert _same(buf[row], v), row
+
+
+def test_a_copied_main_rotor_works_on_rows_of_its_own(heli):
+    """The numeric form's views alias its working array; a pickled copy makes its own."""
+    import pickle
+
+    rotor = heli.main_rotor
+    twin = pickle.loads(pickle.dumps(rotor))
+    args = _rotor_inputs(heli, 2, 4)
+    want = [rotor.loads(*a) for a in args]
+    assert twin._views[0].base is twin._rows and twin._rows is not rotor._rows
+    assert [twin.loads(*a) for a in args] == want
+    assert all(_same(twin.loads(*a), w) for a, w in zip(args, want))

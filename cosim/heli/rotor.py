@@ -86,7 +86,7 @@ import math
 
 import numpy as np
 
-from cosim.heli import solvers
+from cosim.heli import rotor_kernels as K, solvers
 from cosim.heli.ops import ops
 # the vortex-ring axial curve and blend (cosim/heli/vrs.py); the constants are read as rotor's too
 from cosim.heli.vrs import VRS_K, VRS_M_FULL, VRS_M_OFF, VRS_X_FULL, VRS_X_ON, VRS_X_WM  # noqa: F401
@@ -233,15 +233,32 @@ class MainRotor:
         # the blade's built-in twist at the quadrature points: the same product loads formed
         self._tr = geom.twist_rad * rr
         self._consts = (s, c, rr, w, self._rs, -self._rs, self._rc, self._cc, self._sc, self._proj, self._tr)
-        # loads' numeric form: the products with the quadrature points formed as one (k, n)
-        # array times a column of factors (see loads)
-        rc1 = self._rc
-        self._fast = (np.array([c, self._cc, self._sc, s, self._rs, np.ones_like(s), rc1, rc1, c, s]),
-                      np.array([-self._rs, rc1, rr]), np.array([c, -s, s, c, rr]), s, c, rr, w, rc1, self._proj,
-                      self._tr)
+        # loads' numeric form: its elementwise work in place in one array (cosim/heli/rotor_kernels.py)
+        self._fast = (s, c, rr, w, self._proj, self._tr)
+        self._make_rows()
         self._solidity = geom.solidity
         # rho is fixed for a model: the Lock number's factor and C_T's sigma a / 2 per density
         self._per_rho = {}
+
+    def _make_rows(self):
+        """The numeric form's working array (``rotor_kernels.ROWS`` rows) and the views of it
+        that its BLAS calls read, made once (laid out as the numpy form's arrays were)."""
+        s, c, rr, w, proj, tr = self._fast
+        buf = self._rows = np.zeros((K.ROWS, s.size))
+        K.constant_rows(buf, s, c, rr, tr)
+        uTW = buf[K.UTW:K.UTW + 3]
+        self._views = (uTW, uTW.T, buf[K.UT2T:K.UT2T + 3].T, buf[K.UT2T], buf[K.UTP], buf[K.UT], buf[K.UTRC],
+                       buf[K.W:K.W + 3], buf[K.EX], buf[K.EY], buf[K.DR])
+
+    def __getstate__(self):
+        # the views alias the working array: a copy makes its own
+        state = dict(self.__dict__)
+        del state["_rows"], state["_views"]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._make_rows()
 
     def loads(self, mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho):
         """Non-dimensional hub-wind loads.
@@ -260,30 +277,19 @@ class MainRotor:
         """
         if ops.traced:
             return self.loads_generic(mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho)
-        base, D2, ends, s, c, r, w, rc, proj, tr = self._fast
+        s, c, r, w, proj, tr = self._fast
+        uTW, uTW_T, F_T, uT2t, uTp, uT, uTrc, W, ex, ey, dr = self._views
         per_rho = self._per_rho.get(rho)
         if per_rho is None:
             per_rho = self._per_rho[rho] = (0.5 * self.g.lock(rho), 0.5 * self._solidity * self.g.lift_slope)
         half_gamma, k = per_rho
         g = self.g
         lb2 = 1.0 + g.flap_spring / (g.flap_inertia * omega ** 2)  # g.lambda_beta2(omega)
-        # rows: W = [mu c, mu cc - rs, mu sc + rc], uT = mu s + r, upq = -(pbar rs + qbar rc),
-        # 1 and rc (times uT below), and the cyclic's two terms of theta
-        P = base * np.array([mu, mu, mu, mu, pbar, 1.0, 1.0, qbar, th1c, th1s])[:, None]
-        P[1:4] += D2  # [-rs, rc, r]
-        uT = P[3]
-        upq = P[4]
-        upq += P[7]
-        np.negative(upq, out=upq)
-        theta = tr + th0 + P[8] + P[9]
-        W = P[:3]
-        # rows: uT W (3), uT uT theta, uT upq, uT, uT rc
-        Q = P[:7] * uT
-        uT2t = Q[3]
-        uT2t *= theta
-        uTW, uTp, uTrc = Q[:3], Q[4], Q[6]
-        G = proj.dot(uTW.T)
-        F = proj.dot(Q[3:6].T)  # proj @ [uT2t, uTp, uT].T
+        # rows W = [mu c, mu cc - rs, mu sc + rc], uT = mu s + r, upq = -(pbar rs + qbar rc),
+        # theta and their products uT W, uT uT theta, uT upq, uT rc
+        K.flap_rows(self._rows, mu, pbar, qbar, th0, th1s, th1c)
+        G = proj.dot(uTW_T)
+        F = proj.dot(F_T)  # proj @ [uT2t, uTp, uT].T
         # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand side's columns
         # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc,
         # entry by entry as floats (numpy's operations on them are these) in one array
@@ -317,17 +323,13 @@ class MainRotor:
         (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
         b0, b1c, b1s = x0 + y0 * lam + z0 * lam1c, x1 + y1 * lam + z1 * lam1c, x2 + y2 * lam + z2 * lam1c
         ct = ct_a + ct_l * lam
-        uP = rc * lam1c + lam + upq + np.array([b0, b1c, b1s]).dot(W)
-        uPuT = uP * uT
-        ell = uT2t - uPuT
         delta = g.delta0 + g.delta2 * ct * ct
-        d = uPuT * theta - uP * uP + uT * (delta / g.lift_slope) * uT
-        bl = (c * b1c + b0 + s * b1s) * ell
-        E = np.array([bl, bl, d, d, d]) * ends  # bl c, bl (-s), d s, d c, d r
-        ex, ey = E[:2] - E[2:4]
+        # rows bl c - d s, -bl s - d c, d r with uP = rc lam1c + lam + upq + beta W,
+        # ell = uT2t - uP uT, d = uP uT theta - uP uP + uT (delta / a) uT, bl = (b0 + b1c c + b1s s) ell
+        K.load_rows(self._rows, np.array([b0, b1c, b1s]).dot(W), lam, lam1c, b0, b1c, b1s, delta / g.lift_slope)
         cx = k * float(w.dot(ex))
         cy = k * float(w.dot(ey))
-        cq = (k * float(w.dot(E[4])) + self._solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
+        cq = (k * float(w.dot(dr)) + self._solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu
               + (self.kappa - 1.0) * ct * nu)
         return cx, cy, ct, cq, b0, b1c, b1s, nu
 

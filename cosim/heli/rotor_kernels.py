@@ -1,0 +1,85 @@
+"""The elementwise work of :meth:`cosim.heli.rotor.MainRotor.loads` (numeric form) in two
+compiled passes over the quadrature points, the same numbers as its numpy expressions to the bit.
+
+``MainRotor.loads`` evaluates some 40 numpy expressions on rows of 24 quadrature points (8
+azimuths times 3 radial Gauss points) between its BLAS calls (the projections, the flapping's
+3x3 solve, the azimuth and span sums); each costs a numpy call's overhead for a few dozen
+flops. :func:`flap_rows` forms what the harmonic balance needs, :func:`load_rows` the
+integrands of the in-plane forces and torque, each element by the same IEEE operations on the
+same operands in the same order as the numpy expressions they replace (written beside each
+line), so the results are those doubles, signs of zero included: numba compiles without
+fast-math, so it neither reassociates nor contracts a product and a sum into a fused
+multiply-add (tests/test_heli_fastpath.py holds each kernel to its numpy expressions bit for
+bit). Every dot product stays numpy's (``ndarray.dot``, OpenBLAS), whose kernels sum in an
+order of their own: only elementwise operations are here.
+
+Both kernels work in place on one float64 array ``buf`` of shape (``ROWS``, n) that the
+rotor owns (a numba call's cost grows with each array it is given): the rows below, the
+constants written once by :func:`constant_rows`.
+"""
+
+import numba
+
+__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
+           "UPQ", "THETA", "EX", "EY", "DR"]
+
+# rows written by flap_rows: uT W (3 rows), uT^2 theta, uT upq, uT, uT rc (the 7 rows the
+# projections read, in the order of the numpy form's Q), W (3 rows), upq, theta
+UTW, UT2T, UTP, UT, UTRC, W, UPQ, THETA = 0, 3, 4, 5, 6, 7, 10, 11
+# rows written by load_rows: the integrands of C_X, C_Y and C_Q
+EX, EY, DR = 12, 13, 14
+# constants: the quadrature points' cos psi, cos^2, sin cos, sin psi, -sin psi, rbar sin,
+# rbar cos, rbar and the built-in twist at rbar
+_C, _CC, _SC, _S, _NS, _RS, _RC, _R, _TR = range(15, 24)
+ROWS = 24
+
+
+def constant_rows(buf, s, c, r, tr):
+    """Write the constant rows of ``buf`` from the quadrature points' sin psi ``s``, cos psi
+    ``c``, rbar ``r`` and twist ``tr`` (rad) (the rotor's own products: c c, s c, r s, r c)."""
+    for row, v in ((_C, c), (_CC, c * c), (_SC, s * c), (_S, s), (_NS, -s), (_RS, r * s), (_RC, r * c),
+                   (_R, r), (_TR, tr)):
+        buf[row] = v
+
+
+@numba.njit(cache=True, nogil=True)
+def flap_rows(buf, mu, pbar, qbar, th0, th1s, th1c):
+    """The harmonic balance's rows for advance ratio ``mu``, rates ``pbar``, ``qbar`` (on
+    Omega) and pitch ``th0``, ``th1s``, ``th1c`` (rad) (see the module docstring for the rows)."""
+    for j in range(buf.shape[1]):
+        c, s, rs, rc = buf[_C, j], buf[_S, j], buf[_RS, j], buf[_RC, j]
+        uT = s * mu + buf[_R, j]                          # mu s + r
+        w0 = c * mu                                       # mu c
+        w1 = buf[_CC, j] * mu + -rs                       # mu cc - rs
+        w2 = buf[_SC, j] * mu + rc                        # mu sc + rc
+        upq = -(rs * pbar + rc * qbar)                    # -(pbar rs + qbar rc)
+        theta = buf[_TR, j] + th0 + c * th1c + s * th1s   # tr + th0 + th1c c + th1s s
+        buf[UTW, j] = w0 * uT
+        buf[UTW + 1, j] = w1 * uT
+        buf[UTW + 2, j] = w2 * uT
+        buf[UT2T, j] = uT * uT * theta
+        buf[UTP, j] = upq * uT
+        buf[UT, j] = uT
+        buf[UTRC, j] = rc * uT
+        buf[W, j] = w0
+        buf[W + 1, j] = w1
+        buf[W + 2, j] = w2
+        buf[UPQ, j] = upq
+        buf[THETA, j] = theta
+
+
+@numba.njit(cache=True, nogil=True)
+def load_rows(buf, bW, lam, lam1c, b0, b1c, b1s, dl):
+    """The in-plane force and torque integrands for the flapping ``b0``, ``b1c``, ``b1s``
+    (rad), its product with W ``bW`` (numpy's, a BLAS call), the inflow ``lam`` and its
+    gradient ``lam1c``, and ``dl`` = delta / a (rows written after :func:`flap_rows`)."""
+    for j in range(buf.shape[1]):
+        c, s, uT, theta = buf[_C, j], buf[_S, j], buf[UT, j], buf[THETA, j]
+        uP = buf[_RC, j] * lam1c + lam + buf[UPQ, j] + bW[j]   # rc lam1c + lam + upq + beta W
+        uPuT = uP * uT
+        ell = buf[UT2T, j] - uPuT
+        d = uPuT * theta - uP * uP + uT * dl * uT
+        bl = (c * b1c + b0 + s * b1s) * ell
+        buf[EX, j] = bl * c - d * s                            # bl c - d s
+        buf[EY, j] = bl * buf[_NS, j] - d * c                  # bl (-s) - d c
+        buf[DR, j] = d * buf[_R, j]                            # d r
