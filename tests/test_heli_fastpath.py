@@ -149,3 +149,47 @@ def test_a_copied_main_rotor_works_on_rows_of_its_own(heli):
     assert twin._views[0].base is twin._rows and twin._rows is not rotor._rows
     assert [twin.loads(*a) for a in args] == want
     assert all(_same(twin.loads(*a), w) for a, w in zip(args, want))
+
+
+def _glauert_python(ct_a, ct_l, mu, mu_z, kappa, nu):
+    """The Python loop that ``rotor_kernels.glauert_root`` compiles (as _newton_inflow had it)."""
+    mu2, k_ctl, unit = mu * mu, kappa * ct_l, kappa == 1.0
+    for _ in range(50):
+        dm = nu - mu_z
+        ct = ct_a + ct_l * (dm if unit else kappa * nu - mu_z)
+        s2 = mu2 + dm * dm
+        if s2 > 1e-12:
+            s_2 = 2.0 * math.sqrt(s2)
+            step = (nu - ct / s_2) / (1.0 - k_ctl / s_2 + ct * dm / (s_2 * s2))
+        else:
+            s = 1e-6
+            step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / 2e-18)
+        a = abs(step)
+        if a > 0.05:
+            step = math.copysign(0.05, step)
+            nu -= step
+        else:
+            nu -= step
+            if a < 1e-15:
+                break
+    return nu, step
+
+
+def test_glauert_root_is_the_python_loop_bit_for_bit():
+    """The compiled Newton loop on Glauert's form gives the Python loop's root and last step,
+    in normal working, descent, hover and at exact zeros, for kappa = 1 and not."""
+    from cosim.heli.rotor_kernels import glauert_root
+
+    # the start on the singular point mu = 0, nu = mu_z (the loop's second branch)
+    for a in ((0.0, 0.0, 0.0, 0.05, 1.0, 0.05), (0.004, -0.1, 0.0, 0.03, 1.0, 0.03), (0.004, -0.1, 0.0, 0.03, 1.1, 0.03)):
+        assert _same(glauert_root(*a), _glauert_python(*a)), a
+    rng = np.random.default_rng(11)
+    for i in range(5000):
+        ct_a, ct_l = rng.normal(0.006, 0.004), -abs(rng.normal(0.2, 0.1))
+        mu, mu_z = abs(rng.normal(0.0, 0.15)), rng.normal(0.0, 0.05)
+        kappa = 1.0 if i % 3 else rng.uniform(1.0, 1.3)
+        nu = math.sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0)
+        a = [ct_a, ct_l, mu, mu_z, kappa, nu]
+        if i % 7 == 0:
+            a[rng.integers(4)] = 0.0 if i % 2 else -0.0
+        assert _same(glauert_root(*a), _glauert_python(*a)), a

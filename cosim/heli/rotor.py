@@ -104,28 +104,8 @@ def _newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring=True):
         return ops.call(f"newton_inflow_{'vrs' if vortex_ring else 'glauert'}",
                         lambda *a: _newton_inflow_traced(*a, vortex_ring), ct_a, ct_l, mu, mu_z, kappa, nu)
     nu0 = nu
-    # _newton_step inlined (some 40 steps per f(x, u)), with its step-invariant products and
-    # its repeated ones (2 s, |step|; kappa nu - mu_z is nu - mu_z for kappa = 1) formed
-    # once: the same operations in the same order
-    mu2, k_ctl, sqrt, copysign, unit = mu * mu, kappa * ct_l, math.sqrt, math.copysign, kappa == 1.0
-    for _ in range(50):
-        dm = nu - mu_z
-        ct = ct_a + ct_l * (dm if unit else kappa * nu - mu_z)
-        s2 = mu2 + dm * dm
-        if s2 > 1e-12:
-            s_2 = 2.0 * sqrt(s2)
-            step = (nu - ct / s_2) / (1.0 - k_ctl / s_2 + ct * dm / (s_2 * s2))
-        else:
-            s = 1e-6
-            step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / 2e-18)
-        a = abs(step)
-        if a > 0.05:
-            step = copysign(0.05, step)
-            nu -= step
-        else:
-            nu -= step
-            if a < 1e-15:
-                break
+    # _newton_step's loop, compiled (cosim/heli/rotor_kernels.py): the same float operations
+    nu, step = K.glauert_root(ct_a, ct_l, mu, mu_z, kappa, nu)
     if not vortex_ring:
         return nu
     ct = ct_a + ct_l * (kappa * nu - mu_z)

@@ -18,9 +18,11 @@ rotor owns (a numba call's cost grows with each array it is given): the rows bel
 constants written once by :func:`constant_rows`.
 """
 
+import math
+
 import numba
 
-__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
+__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "glauert_root", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
            "UPQ", "THETA", "EX", "EY", "DR"]
 
 # rows written by flap_rows: uT W (3 rows), uT^2 theta, uT upq, uT, uT rc (the 7 rows the
@@ -42,7 +44,7 @@ def constant_rows(buf, s, c, r, tr):
         buf[row] = v
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit("void(float64[:, ::1], float64, float64, float64, float64, float64, float64)", cache=True, nogil=True)
 def flap_rows(buf, mu, pbar, qbar, th0, th1s, th1c):
     """The harmonic balance's rows for advance ratio ``mu``, rates ``pbar``, ``qbar`` (on
     Omega) and pitch ``th0``, ``th1s``, ``th1c`` (rad) (see the module docstring for the rows)."""
@@ -68,7 +70,8 @@ def flap_rows(buf, mu, pbar, qbar, th0, th1s, th1c):
         buf[THETA, j] = theta
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit("void(float64[:, ::1], float64[::1], float64, float64, float64, float64, float64, float64)",
+            cache=True, nogil=True)
 def load_rows(buf, bW, lam, lam1c, b0, b1c, b1s, dl):
     """The in-plane force and torque integrands for the flapping ``b0``, ``b1c``, ``b1s``
     (rad), its product with W ``bW`` (numpy's, a BLAS call), the inflow ``lam`` and its
@@ -83,3 +86,33 @@ def load_rows(buf, bW, lam, lam1c, b0, b1c, b1s, dl):
         buf[EX, j] = bl * c - d * s                            # bl c - d s
         buf[EY, j] = bl * buf[_NS, j] - d * c                  # bl (-s) - d c
         buf[DR, j] = d * buf[_R, j]                            # d r
+
+
+@numba.njit("UniTuple(float64, 2)(float64, float64, float64, float64, float64, float64)", cache=True, nogil=True)
+def glauert_root(ct_a, ct_l, mu, mu_z, kappa, nu):
+    """``(nu, step)``: the Newton iteration of :func:`cosim.heli.rotor._newton_inflow` on
+    Glauert's form nu = C_T / (2 sqrt(mu^2 + (nu - mu_z)^2)), C_T = ct_a + ct_l (kappa nu - mu_z),
+    from ``nu``, with its last step: the same float operations in the same order as that
+    Python loop (numba's float arithmetic and sqrt are IEEE's, as Python's are; a zero
+    divisor raises ZeroDivisionError in both)."""
+    mu2, k_ctl, unit = mu * mu, kappa * ct_l, kappa == 1.0
+    step = 0.0
+    for _ in range(50):
+        dm = nu - mu_z
+        ct = ct_a + ct_l * (dm if unit else kappa * nu - mu_z)
+        s2 = mu2 + dm * dm
+        if s2 > 1e-12:
+            s_2 = 2.0 * math.sqrt(s2)
+            step = (nu - ct / s_2) / (1.0 - k_ctl / s_2 + ct * dm / (s_2 * s2))
+        else:
+            s = 1e-6
+            step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / 2e-18)
+        a = abs(step)
+        if a > 0.05:
+            step = math.copysign(0.05, step)
+            nu -= step
+        else:
+            nu -= step
+            if a < 1e-15:
+                break
+    return nu, step
