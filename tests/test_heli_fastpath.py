@@ -193,3 +193,28 @@ def test_glauert_root_is_the_python_loop_bit_for_bit():
         if i % 7 == 0:
             a[rng.integers(4)] = 0.0 if i % 2 else -0.0
         assert _same(glauert_root(*a), _glauert_python(*a)), a
+
+
+def test_balance_is_the_numpy_forms_matrix_bit_for_bit():
+    """rotor_kernels.balance fills M and the right-hand sides as the numpy form's floats did."""
+    from cosim.heli.rotor_kernels import balance
+
+    rng = np.random.default_rng(5)
+    A = np.zeros((6, 3))
+    for _ in range(2000):
+        G, F, pv = rng.normal(0.0, 1.0, (3, 3)), rng.normal(0.0, 1.0, (3, 3)), rng.normal(0.0, 1.0, 3)
+        F[rng.random((3, 3)) < 0.1] = -0.0
+        hg, lb2, pbar, qbar = rng.normal(4.0, 1.0), rng.normal(1.2, 0.1), rng.normal(0, 0.01), rng.normal(0, 0.01)
+        pbar = -0.0 if rng.random() < 0.1 else pbar
+        balance(A, G, F, pv, hg, lb2, pbar, qbar)
+        M = hg * G
+        M[0, 0] += lb2
+        M[1, 1] += lb2 - 1.0
+        M[2, 2] += lb2 - 1.0
+        rhs = np.empty((3, 3))
+        rhs[:, 0] = hg * (F[:, 0] - F[:, 1])
+        rhs[1, 0] += 2.0 * pbar
+        rhs[2, 0] -= 2.0 * qbar
+        rhs[:, 1] = -hg * F[:, 2]
+        rhs[:, 2] = -hg * pv
+        assert _same(A[:3], M) and _same(A[3:], rhs)

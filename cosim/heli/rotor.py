@@ -229,11 +229,13 @@ class MainRotor:
         uTW = buf[K.UTW:K.UTW + 3]
         self._views = (uTW, uTW.T, buf[K.UT2T:K.UT2T + 3].T, buf[K.UT2T], buf[K.UTP], buf[K.UT], buf[K.UTRC],
                        buf[K.W:K.W + 3], buf[K.EX], buf[K.EY], buf[K.DR])
+        A = self._balance = np.zeros((6, 3))
+        self._balance_views = (A[:3], A[3:])
 
     def __getstate__(self):
         # the views alias the working array: a copy makes its own
         state = dict(self.__dict__)
-        del state["_rows"], state["_views"]
+        del state["_rows"], state["_views"], state["_balance"], state["_balance_views"]
         return state
 
     def __setstate__(self, state):
@@ -270,20 +272,10 @@ class MainRotor:
         K.flap_rows(self._rows, mu, pbar, qbar, th0, th1s, th1c)
         G = proj.dot(uTW_T)
         F = proj.dot(F_T)  # proj @ [uT2t, uTp, uT].T
-        # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand side's columns
-        # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc,
-        # entry by entry as floats (numpy's operations on them are these) in one array
-        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = G.tolist()
-        (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = F.tolist()
-        p0, p1, p2 = proj.dot(uTrc).tolist()
-        lb1, nhg = lb2 - 1.0, -half_gamma
-        A = np.array([g00 * half_gamma + lb2, g01 * half_gamma, g02 * half_gamma,
-                      g10 * half_gamma, g11 * half_gamma + lb1, g12 * half_gamma,
-                      g20 * half_gamma, g21 * half_gamma, g22 * half_gamma + lb1,
-                      (f00 - f01) * half_gamma, f02 * nhg, p0 * nhg,
-                      (f10 - f11) * half_gamma + 2.0 * pbar, f12 * nhg, p1 * nhg,
-                      (f20 - f21) * half_gamma - 2.0 * qbar, f22 * nhg, p2 * nhg]).reshape(6, 3)
-        sol = ops.solve(A[:3], A[3:])
+        # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand sides
+        # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc
+        K.balance(self._balance, G, F, proj.dot(uTrc), half_gamma, lb2, pbar, qbar)
+        sol = ops.solve(*self._balance_views)
         s0, s1, s2 = sol.T
         TW = uTW.dot(w)
         t_theta, t_pq, t_l = float(w.dot(uT2t)), float(w.dot(uTp)), float(w.dot(uT))

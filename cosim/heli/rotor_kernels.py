@@ -22,7 +22,7 @@ import math
 
 import numba
 
-__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "glauert_root", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
+__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "balance", "glauert_root", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
            "UPQ", "THETA", "EX", "EY", "DR"]
 
 # rows written by flap_rows: uT W (3 rows), uT^2 theta, uT upq, uT, uT rc (the 7 rows the
@@ -116,3 +116,25 @@ def glauert_root(ct_a, ct_l, mu, mu_z, kappa, nu):
             if a < 1e-15:
                 break
     return nu, step
+
+
+@numba.njit("void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64, float64, float64, float64)",
+            cache=True, nogil=True)
+def balance(A, G, F, pv, half_gamma, lb2, pbar, qbar):
+    """The harmonic balance's matrix and right-hand sides in ``A`` (6, 3): rows 0-2
+    M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1), rows 3-5 the columns
+    half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma pv, from the
+    projections ``G``, ``F`` and ``pv`` (numpy's), entry by entry as the numpy form had them."""
+    lb1, nhg = lb2 - 1.0, -half_gamma
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = G[i, j] * half_gamma
+    A[0, 0] = G[0, 0] * half_gamma + lb2
+    A[1, 1] = G[1, 1] * half_gamma + lb1
+    A[2, 2] = G[2, 2] * half_gamma + lb1
+    for i in range(3):
+        A[3 + i, 0] = (F[i, 0] - F[i, 1]) * half_gamma
+        A[3 + i, 1] = F[i, 2] * nhg
+        A[3 + i, 2] = pv[i] * nhg
+    A[4, 0] = (F[1, 0] - F[1, 1]) * half_gamma + 2.0 * pbar
+    A[5, 0] = (F[2, 0] - F[2, 1]) * half_gamma - 2.0 * qbar
