@@ -178,11 +178,12 @@ def _glauert_python(ct_a, ct_l, mu, mu_z, kappa, nu):
 def test_glauert_root_is_the_python_loop_bit_for_bit():
     """The compiled Newton loop on Glauert's form gives the Python loop's root and last step,
     in normal working, descent, hover and at exact zeros, for kappa = 1 and not."""
-    from cosim.heli.rotor_kernels import glauert_root
+    from cosim.heli.rotor_kernels import glauert_nu, glauert_root
 
     # the start on the singular point mu = 0, nu = mu_z (the loop's second branch)
     for a in ((0.0, 0.0, 0.0, 0.05, 1.0, 0.05), (0.004, -0.1, 0.0, 0.03, 1.0, 0.03), (0.004, -0.1, 0.0, 0.03, 1.1, 0.03)):
         assert _same(glauert_root(*a), _glauert_python(*a)), a
+        assert _same(glauert_nu(*a, False), _glauert_python(*a)[0]), a
     rng = np.random.default_rng(11)
     for i in range(5000):
         ct_a, ct_l = rng.normal(0.006, 0.004), -abs(rng.normal(0.2, 0.1))
@@ -193,6 +194,7 @@ def test_glauert_root_is_the_python_loop_bit_for_bit():
         if i % 7 == 0:
             a[rng.integers(4)] = 0.0 if i % 2 else -0.0
         assert _same(glauert_root(*a), _glauert_python(*a)), a
+        assert _same(glauert_nu(*a, False), _glauert_python(*a)[0]), a
 
 
 def test_balance_is_the_numpy_forms_matrix_bit_for_bit():

@@ -259,7 +259,7 @@ class MainRotor:
         """
         if ops.traced:
             return self.loads_generic(mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho)
-        s, c, r, w, proj, tr = self._fast
+        w, proj = self._fast[3:5]
         uTW, uTW_T, F_T, uT2t, uTp, uT, uTrc, W, ex, ey, dr = self._views
         per_rho = self._per_rho.get(rho)
         if per_rho is None:
@@ -284,13 +284,15 @@ class MainRotor:
         ct_c = k * (-float(w.dot(uTrc)) - float(TW.dot(s2)))
         vr, sqrt = self.vortex_ring, math.sqrt
         # kappa = 1 in the inflow solves (1.0 * nu is nu); _start inlined
-        nu = _newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
+        # (Glauert's root alone, compiled, without the vortex ring)
+        solve_nu = _newton_inflow if vr else K.glauert_nu
+        nu = solve_nu(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
         lam1c = 0.0
         if self.skew_gradient and mu > 0.0:
             a = abs(nu - mu_z)
             lam1c = nu * mu / (sqrt(mu * mu + a * a) + a)  # skew_gradient(nu, nu - mu_z, mu)
             ct_a = ct_a + ct_c * lam1c
-            nu = _newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
+            nu = solve_nu(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
         lam = nu - mu_z
         (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
         b0, b1c, b1s = x0 + y0 * lam + z0 * lam1c, x1 + y1 * lam + z1 * lam1c, x2 + y2 * lam + z2 * lam1c

@@ -22,7 +22,7 @@ import math
 
 import numba
 
-__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "balance", "glauert_root", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
+__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "balance", "glauert_root", "glauert_nu", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
            "UPQ", "THETA", "EX", "EY", "DR"]
 
 # rows written by flap_rows: uT W (3 rows), uT^2 theta, uT upq, uT, uT rc (the 7 rows the
@@ -138,3 +138,11 @@ def balance(A, G, F, pv, half_gamma, lb2, pbar, qbar):
         A[3 + i, 2] = pv[i] * nhg
     A[4, 0] = (F[1, 0] - F[1, 1]) * half_gamma + 2.0 * pbar
     A[5, 0] = (F[2, 0] - F[2, 1]) * half_gamma - 2.0 * qbar
+
+
+@numba.njit("float64(float64, float64, float64, float64, float64, float64, boolean)", cache=True, nogil=True)
+def glauert_nu(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring):
+    """:func:`glauert_root`'s root alone: ``cosim.heli.rotor._newton_inflow`` with
+    ``vortex_ring=False`` (its flag is taken, and must be False, so that the two are called
+    alike)."""
+    return glauert_root(ct_a, ct_l, mu, mu_z, kappa, nu)[0]
