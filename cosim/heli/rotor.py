@@ -250,12 +250,13 @@ class MainRotor:
 
         Traced, this is :meth:`loads_generic`. Numeric, it is its fast form, the same
         operations on the same values in the same order (tests/test_heli_fastpath.py holds the
-        two equal bit for bit), with fewer and cheaper numpy calls: ``array * scalar`` for
-        ``scalar * array`` and ``a + b`` for ``b + a`` (IEEE products and sums commute
-        exactly), products used twice formed once, ``ndarray.dot``, which reaches the same BLAS
-        call as ``@`` for these shapes (ddot, dgemv, dgemm with the same arguments), and the
-        3-vector of flapping as floats (numpy's elementwise float64 operations are the
-        scalar ones).
+        two equal bit for bit): its elementwise work in compiled kernels on an array the
+        rotor owns (:mod:`cosim.heli.rotor_kernels`, IEEE operations without contraction, so
+        ``array * scalar`` for ``scalar * array`` and ``a + b`` for ``b + a`` are exact), every
+        dot product numpy's ``ndarray.dot``, which reaches the same BLAS call as ``@`` for
+        these shapes (ddot, dgemv, dgemm with the same arguments and strides), the 3x3 solve
+        ``np.linalg.solve``, and the scalars as floats. Not for two threads at once on one
+        rotor (they would share its working array).
         """
         if ops.traced:
             return self.loads_generic(mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho)

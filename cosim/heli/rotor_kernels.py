@@ -1,21 +1,24 @@
-"""The elementwise work of :meth:`cosim.heli.rotor.MainRotor.loads` (numeric form) in two
-compiled passes over the quadrature points, the same numbers as its numpy expressions to the bit.
+"""The elementwise and scalar work of :meth:`cosim.heli.rotor.MainRotor.loads` (numeric form)
+compiled, the same numbers as the numpy and Python expressions it replaces, to the bit.
 
 ``MainRotor.loads`` evaluates some 40 numpy expressions on rows of 24 quadrature points (8
 azimuths times 3 radial Gauss points) between its BLAS calls (the projections, the flapping's
-3x3 solve, the azimuth and span sums); each costs a numpy call's overhead for a few dozen
-flops. :func:`flap_rows` forms what the harmonic balance needs, :func:`load_rows` the
-integrands of the in-plane forces and torque, each element by the same IEEE operations on the
-same operands in the same order as the numpy expressions they replace (written beside each
-line), so the results are those doubles, signs of zero included: numba compiles without
-fast-math, so it neither reassociates nor contracts a product and a sum into a fused
-multiply-add (tests/test_heli_fastpath.py holds each kernel to its numpy expressions bit for
-bit). Every dot product stays numpy's (``ndarray.dot``, OpenBLAS), whose kernels sum in an
-order of their own: only elementwise operations are here.
+3x3 solve, the azimuth and span sums); each cost a numpy call's overhead for a few dozen
+flops. :func:`flap_rows` forms what the harmonic balance needs, :func:`balance` its matrix and
+right-hand sides, :func:`load_rows` the integrands of the in-plane forces and torque, and
+:func:`glauert_root` is the Newton loop on Glauert's inflow (a Python loop of some 40 steps a
+call before). Each does the same IEEE operations on the same operands in the same order as
+the expressions it replaces (written beside the lines), so the results are those doubles,
+signs of zero included: numba compiles without fast-math, so it neither reassociates nor
+contracts a product and a sum into a fused multiply-add (tests/test_heli_fastpath.py holds
+each kernel to its numpy or Python form bit for bit). Every dot product stays numpy's
+(``ndarray.dot``, OpenBLAS, whose kernels sum in an order of their own) and the solve
+``np.linalg.solve``: only elementwise operations are here.
 
-Both kernels work in place on one float64 array ``buf`` of shape (``ROWS``, n) that the
+The row kernels work in place on one float64 array ``buf`` of shape (``ROWS``, n) that the
 rotor owns (a numba call's cost grows with each array it is given): the rows below, the
-constants written once by :func:`constant_rows`.
+constants written once by :func:`constant_rows`. The signatures are explicit, so that the
+kernels are compiled (or read from numba's cache) on import, before a study's cases fork.
 """
 
 import math
