@@ -181,7 +181,8 @@ def test_glauert_root_is_the_python_loop_bit_for_bit():
     from cosim.heli.rotor_kernels import glauert_nu, glauert_root
 
     # the start on the singular point mu = 0, nu = mu_z (the loop's second branch)
-    for a in ((0.0, 0.0, 0.0, 0.05, 1.0, 0.05), (0.004, -0.1, 0.0, 0.03, 1.0, 0.03), (0.004, -0.1, 0.0, 0.03, 1.1, 0.03)):
+    for a in ((0.0, 0.0, 0.0, 0.05, 1.0, 0.05), (0.004, -0.1, 0.0, 0.03, 1.0, 0.03),
+              (0.004, -0.1, 0.0, 0.03, 1.1, 0.03)):
         assert _same(glauert_root(*a), _glauert_python(*a)), a
         assert _same(glauert_nu(*a, False), _glauert_python(*a)[0]), a
     rng = np.random.default_rng(11)

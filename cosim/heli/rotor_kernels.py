@@ -25,8 +25,8 @@ import math
 
 import numba
 
-__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "balance", "glauert_root", "glauert_nu", "UTW", "UT2T", "UTP", "UT", "UTRC", "W",
-           "UPQ", "THETA", "EX", "EY", "DR"]
+__all__ = ["ROWS", "constant_rows", "flap_rows", "load_rows", "balance", "glauert_root", "glauert_nu",
+           "UTW", "UT2T", "UTP", "UT", "UTRC", "W", "UPQ", "THETA", "EX", "EY", "DR"]
 
 # rows written by flap_rows: uT W (3 rows), uT^2 theta, uT upq, uT, uT rc (the 7 rows the
 # projections read, in the order of the numpy form's Q), W (3 rows), upq, theta
