@@ -114,24 +114,25 @@ def draw_figures(out_dir, table, records, workers=1, drawn=None):
     independent of each other, so they are drawn at once on every core. ``drawn`` maps an MTE
     to a callable giving its :func:`mte_figures` drawn already (the study draws them as soon
     as the MTE's cases are done, while its last cases run); a callable that gives None
-    (drawing failed there) has them drawn here.
+    (not drawn yet, or drawing failed there) has them drawn here, with the rest.
     """
     from cosim.errors import CosimError
     from cosim.executor import OK, run_jobs
 
     drawn = drawn or {}
     mtes = list(dict.fromkeys(r.mte for r in records))
-    jobs = [(None,)] + [(mte,) for mte in mtes if mte not in drawn]
     names = {}
+    # what the drawer has done already; the rest is drawn here, beside parameters.png, at once
+    for mte in mtes:
+        if mte in drawn:
+            got = drawn[mte]()
+            if got is not None:
+                names[mte] = got
+    jobs = [(None,)] + [(mte,) for mte in mtes if mte not in names]
     for run in run_jobs(_figure_job, jobs, common=(str(out_dir), table, list(records)), workers=workers):
         if run.status != OK:
             raise CosimError(f"drawing the study's figures failed: its process {run.status} ({run.reason})")
         names[jobs[run.index][0]] = run.value
-    for mte in drawn:
-        if mte in mtes:
-            names[mte] = drawn[mte]()
-            if names[mte] is None:
-                names[mte] = _figure_job(str(out_dir), table, list(records), mte)
     return ([name for mte in mtes for name in names[mte][0]] + names[None]
             + [name for mte in mtes for name in names[mte][1]])
 

@@ -42,10 +42,11 @@ from pathlib import Path
 
 __all__ = ["preload", "Helper", "prebuild", "checked_fmu", "drawer", "early_figures", "FIGURE_WAIT_S"]
 
-#: How long (s) the study waits for the drawer's answer once it wants a figure (after drawing its
-#: own figures), before it stops the drawer and draws the figure itself: on a quiet machine the
-#: drawer is done by then; one starved at nice 19 on a busy machine is not waited for.
-FIGURE_WAIT_S = 0.25
+#: How long (s) the study waits for the drawer's answer once it wants its figures (after its
+#: last case): none. What the drawer has not drawn by then (starved at nice 19 while the last
+#: cases ran) is drawn by the study itself, beside its other figures, on every core, which is
+#: sooner than waiting for one figure and drawing the others after it.
+FIGURE_WAIT_S = 0.0
 
 
 def preload(engine="auto"):
