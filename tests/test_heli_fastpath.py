@@ -152,26 +152,17 @@ def test_a_copied_main_rotor_works_on_rows_of_its_own(heli):
 
 
 def _glauert_python(ct_a, ct_l, mu, mu_z, kappa, nu):
-    """The Python loop that ``rotor_kernels.glauert_root`` compiles (as _newton_inflow had it)."""
-    mu2, k_ctl, unit = mu * mu, kappa * ct_l, kappa == 1.0
+    """The Newton iteration that ``rotor_kernels.glauert_root`` compiles, written with the
+    generic form's one step (``rotor._newton_step``, numeric): up to 50 steps, stopping after
+    an unlimited step under 1e-15; ``(nu, last step)``."""
+    from cosim.heli.rotor import _newton_step
+
+    step = 0.0
     for _ in range(50):
-        dm = nu - mu_z
-        ct = ct_a + ct_l * (dm if unit else kappa * nu - mu_z)
-        s2 = mu2 + dm * dm
-        if s2 > 1e-12:
-            s_2 = 2.0 * math.sqrt(s2)
-            step = (nu - ct / s_2) / (1.0 - k_ctl / s_2 + ct * dm / (s_2 * s2))
-        else:
-            s = 1e-6
-            step = (nu - ct / (2.0 * s)) / (1.0 - k_ctl / (2.0 * s) + ct * dm / 2e-18)
-        a = abs(step)
-        if a > 0.05:
-            step = math.copysign(0.05, step)
-            nu -= step
-        else:
-            nu -= step
-            if a < 1e-15:
-                break
+        step = _newton_step(ct_a, ct_l, mu, mu_z, kappa, nu)
+        nu -= step
+        if abs(step) < 1e-15:
+            break
     return nu, step
 
 
