@@ -36,7 +36,7 @@ def _text(columns, float_format):
         if a.dtype == np.float64:
             if np.isnan(a).any():
                 return None
-            formats.append(float_format)
+            formats.append("%r" if float_format is None else float_format)
         elif a.dtype.kind in "iu":
             formats.append("%d")
         else:
@@ -47,7 +47,7 @@ def _text(columns, float_format):
     return ",".join(names) + os.linesep + (line * rows) % tuple(values)
 
 
-def write_frame(frame, path, float_format):
+def write_frame(frame, path, float_format=None):
     """Write the DataFrame ``frame`` to ``path``: the bytes of
     ``frame.to_csv(path, index=False, float_format=float_format)``.
 
@@ -55,8 +55,9 @@ def write_frame(frame, path, float_format):
     ----------
     frame : pandas.DataFrame
     path : str or pathlib.Path
-    float_format : str
-        A ``%`` format of one float, e.g. ``"%.10g"``.
+    float_format : str, optional
+        A ``%`` format of one float, e.g. ``"%.10g"``; None (pandas' default): the shortest
+        text that reads back to the float.
 
     Example
     -------
@@ -65,8 +66,10 @@ def write_frame(frame, path, float_format):
     >>> with tempfile.TemporaryDirectory() as d:
     ...     write_frame(frame, f"{d}/a.csv", "%.10g")
     ...     frame.to_csv(f"{d}/b.csv", index=False, float_format="%.10g")
-    ...     Path(f"{d}/a.csv").read_bytes() == Path(f"{d}/b.csv").read_bytes()
-    True
+    ...     write_frame(frame, f"{d}/c.csv")
+    ...     frame.to_csv(f"{d}/d.csv", index=False)
+    ...     [Path(f"{d}/{x}.csv").read_bytes() == Path(f"{d}/{y}.csv").read_bytes() for x, y in ("ab", "cd")]
+    [True, True]
     """
     text = _text({c: frame[c].to_numpy() for c in frame.columns}, float_format) if frame.columns.is_unique else None
     if text is None:

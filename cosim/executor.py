@@ -19,7 +19,8 @@ as it finishes (in the order they finish; ``Outcome.index`` says which job it is
 
 ``resource`` (for the fit: a :class:`cosim.plant.PlantSpec`) is opened once per worker, with its
 ``open()``, and passed as ``head``; each worker holds its own instance (an FMU instance is not
-shared between processes) and closes it when it stops.
+shared between processes) and closes it when it stops. A :class:`Lent` resource is one opened
+already, in this process: serial jobs take it as it is, and it stays open for its owner.
 
 Example
 -------
@@ -42,9 +43,9 @@ from multiprocessing import connection
 
 from cosim.cluster import CONNECT_TIMEOUT_S, connect, remaining
 from cosim.errors import CosimError
-from cosim.jobs import CRASHED, HUNG, OK, STOPPED, Outcome
+from cosim.jobs import CRASHED, HUNG, OK, STOPPED, Lent, Outcome
 
-__all__ = ["Outcome", "run_jobs", "mode", "run_isolated", "Resident", "mp_context", "default_workers", "connect",
+__all__ = ["Outcome", "Lent", "run_jobs", "mode", "run_isolated", "Resident", "mp_context", "default_workers", "connect",
            "OK", "CRASHED", "STOPPED", "HUNG", "CONNECT_TIMEOUT_S"]
 
 def mp_context():
@@ -124,6 +125,8 @@ def run_jobs(fn, jobs, *, common=(), resource=None, workers=1, scheduler=None, d
     """
     jobs = list(jobs)
     where = mode(len(jobs), workers, scheduler, isolate, fresh)
+    if isinstance(resource, Lent) and (where != "serial" or resident is not None):
+        raise ValueError("a lent resource is open in this process: its jobs run here, one after another")
     if not jobs:
         return _serial(fn, jobs, common, resource, deadline)  # a generator too: close() works on every answer
     if where == "dask":
@@ -161,7 +164,7 @@ def _serial(fn, jobs, common, resource, deadline):
             head = () if resource is None else (opened,)
             yield Outcome(index, OK, fn(*head, *common, *job))
     finally:
-        if opened is not None:
+        if opened is not None and not isinstance(resource, Lent):
             opened.close()
 
 

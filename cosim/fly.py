@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.axes import AXES, CONTROLS
+from cosim.csvfile import write_frame
 from cosim.errors import CosimError
 from cosim.settings import PilotSettings
 from cosim.units import DEG_PER_RAD, KT_TO_M_S
@@ -318,7 +319,7 @@ def write(res: FlyResult, out_dir):
     """history.csv, fly.json and fly.png into ``out_dir``; returns the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    res.frame().to_csv(out / "history.csv", index=False)
+    write_frame(res.frame(), out / "history.csv")
     (out / "fly.json").write_text(json.dumps(res.summary(), indent=2) + "\n")
     plot(res, out / "fly.png")
     return [out / "history.csv", out / "fly.json", out / "fly.png"]

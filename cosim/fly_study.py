@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.csvfile import write_frame
 from cosim.errors import CosimError
 
 __all__ = ["COLUMNS", "study_fmu", "current_fmu", "fly_case", "figures", "report_lines", "FLY_DIRS"]
@@ -105,7 +106,7 @@ def fly_case(flown, estimates, case_dir, fmu, pilot, engine="auto"):
             out[method] = {"nonlinear_cost": math.nan, "nonlinear_max_path_dev_m": math.nan,
                            "nonlinear_completed": False}
             continue
-        res.frame().to_csv(folder / "history.csv", index=False)
+        write_frame(res.frame(), folder / "history.csv")
         s = res.summary()
         (folder / "fly.json").write_text(json.dumps(s, indent=2) + "\n")
         out[method] = {"nonlinear_cost": s["cost"], "nonlinear_max_path_dev_m": s["max_path_deviation_m"],

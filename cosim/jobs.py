@@ -1,4 +1,5 @@
-"""How a job of :func:`cosim.executor.run_jobs` ended: an :class:`Outcome` and its statuses.
+"""How a job of :func:`cosim.executor.run_jobs` ended: an :class:`Outcome` and its statuses;
+and a :class:`Lent` resource, which its serial jobs take as it is.
 
 Shared by the executor's local worker processes (:mod:`cosim.executor`) and its
 dask.distributed cluster (:mod:`cosim.cluster`).
@@ -8,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Outcome", "OK", "CRASHED", "STOPPED", "HUNG"]
+__all__ = ["Outcome", "Lent", "OK", "CRASHED", "STOPPED", "HUNG"]
 
 #: The job ran; ``Outcome.value`` is what it returned.
 OK = "ok"
@@ -31,3 +32,22 @@ class Outcome:
     status: str
     value: object = None
     reason: str = ""
+
+
+class Lent:
+    """A resource opened already in this process (an open :class:`cosim.plant.Plant`), lent to
+    serial jobs: each gets ``opened`` as its head argument, and it is not closed after them (its
+    owner closes it). A study case flies its two fits and its landscape on one plant this way:
+    opening an FMU (extract, check, load) costs about 30 ms, a tenth of a case's landscape.
+
+    Parameters
+    ----------
+    opened : object
+        What the jobs take.
+    """
+
+    def __init__(self, opened):
+        self.opened = opened
+
+    def open(self):
+        return self.opened

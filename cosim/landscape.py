@@ -23,20 +23,22 @@ import numpy as np
 __all__ = ["cost_grid", "stability_grid", "write"]
 
 
-def cost_grid(plant_spec, reference, options, bounds, TI_s, points=11):
-    """``(Kp, TL, J)``: the cost (deg^2) on a ``points x points`` grid at lag ``TI_s`` (s)."""
+def cost_grid(plant_spec, reference, options, bounds, TI_s, points=11, plant=None):
+    """``(Kp, TL, J)``: the cost (deg^2) on a ``points x points`` grid at lag ``TI_s`` (s),
+    flown on ``plant`` (``plant_spec`` opened already, left open) or on a plant opened here."""
     from cosim.fit.objective import Objective
 
     (k0, k1), (l0, l1) = bounds.as_list()[:2]
     kp, tl = np.linspace(k0, k1, points), np.linspace(l0, l1, points)
-    plant = plant_spec.open()
+    opened = plant_spec.open() if plant is None else plant
     try:
-        objective = Objective(plant, reference, None, options)
+        objective = Objective(opened, reference, None, options)
         J = np.array([[objective((k, t, TI_s)) for k in kp] for t in tl])
     except Exception:  # noqa: BLE001 - a loop that runs away has no cost: left blank
         J = np.full((points, points), math.nan)
     finally:
-        plant.close()
+        if plant is None:
+            opened.close()
     return kp, tl, J
 
 
@@ -68,13 +70,15 @@ def stability_grid(plant_response, bounds, TI_s, pilot, points=50):
     return fk, fl, pm, worst
 
 
-def write(plant_spec, reference, options, bounds, plant_response, tracking, margin, path, title="", points=11):
-    """landscape.png of one case: ``tracking`` and ``margin`` are the two :class:`cosim.fit.FitResult`."""
+def write(plant_spec, reference, options, bounds, plant_response, tracking, margin, path, title="", points=11,
+          plant=None):
+    """landscape.png of one case: ``tracking`` and ``margin`` are the two :class:`cosim.fit.FitResult`
+    (``plant`` as for :func:`cost_grid`)."""
     from cosim.figlayout import layout
     from cosim.figures import KINDS, figure, release, save_png, subplots
 
     ti = tracking.parameters["TI"]
-    kp, tl, J = cost_grid(plant_spec, reference, options, bounds, ti, points)
+    kp, tl, J = cost_grid(plant_spec, reference, options, bounds, ti, points, plant)
     fk, fl, pm, worst = stability_grid(plant_response, bounds, ti, options.pilot)
     levels = np.quantile(J[np.isfinite(J)], np.linspace(0, 1, 15)) if np.isfinite(J).any() else None
     if levels is not None:

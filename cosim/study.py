@@ -146,35 +146,40 @@ def run_case(mte_name, level, case_dir, options=None):
 
     response = PlantResponse.from_record(plant)
     spec = PlantSpec(str(fmu))
-    result = fit(spec, command, bounds=options.bounds, options=options.fit_options(), workers=1,
-                 plant_response=response)
-    write_fit(result, out, fmu, command.name, control=axes.AXES[axis].control)
-    ana = crossover.analyse(result.parameters, plant)
-    crossover.plot_bode(ana, out / "bode.png", title=f"{name} L{level} {axis}:")
-    base = {"mte": name, "level": int(level), "axis": axis,
-            "trim_choice": cond["choice"], "trim_speed_kt": cond["speed_kt"], "trim_track_deg": cond["track_deg"],
-            "mean_speed_kt": cond["mean_kt"], "top_speed_kt": cond["top_kt"],
-            "linear_prediction_deg": prediction_deg,
-            "inverse_max_path_error_m": float(flown.path_error_m.max()),
-            "path_smoothing_s": float(options.path_smoothing_s),
-            "ripple_deg": ripple["band_rms_deg"], "ripple_qs_rms_deg": ripple["rms_deg"],
-            "ripple_peak_rad_s": ripple["peak_rad_s"],
-            "path_zero_pairs": " ".join(f"{z.real:+.2f}{z.imag:+.2f}j" for z in zeros
-                                        if z.imag > 0.1 and RIPPLE_BAND_RAD_S[0] <= abs(z) <= RIPPLE_BAND_RAD_S[1])}
-    row = {**_row(base, result, ana, command), "wall_s": time.perf_counter() - t0}
-    estimates, margin_row = {"tracking": result.parameters}, None
-    if "margin" in options.methods:
-        # the margin-constrained estimate of the same case
-        t1 = time.perf_counter()
-        limits = MarginConstraints(options.min_phase_margin_deg, options.min_gain_margin_dB, response)
-        held = fit(spec, command, bounds=options.bounds, options=dataclasses.replace(options.fit_options(),
-                                                                                     constraints=limits), workers=1)
-        write_fit(held, out / "margin", fmu, command.name, control=axes.AXES[axis].control)
-        margin_row = {**_row(base, held, crossover.analyse(held.parameters, plant), command, "margin"),
-                      "wall_s": time.perf_counter() - t1}
-        landscape.write(spec, command, options.fit_options(), options.bounds, response, result, held,
-                        out / "landscape.png", title=f"{name} L{level} ({axis})")
-        estimates["margin"] = held.parameters
+    opened = spec.open()  # both fits and the landscape fly this one instance (cosim.jobs.Lent)
+    try:
+        result = fit(spec, command, bounds=options.bounds, options=options.fit_options(), workers=1,
+                     plant_response=response, plant=opened)
+        write_fit(result, out, fmu, command.name, control=axes.AXES[axis].control)
+        ana = crossover.analyse(result.parameters, plant)
+        crossover.plot_bode(ana, out / "bode.png", title=f"{name} L{level} {axis}:")
+        base = {"mte": name, "level": int(level), "axis": axis,
+                "trim_choice": cond["choice"], "trim_speed_kt": cond["speed_kt"], "trim_track_deg": cond["track_deg"],
+                "mean_speed_kt": cond["mean_kt"], "top_speed_kt": cond["top_kt"],
+                "linear_prediction_deg": prediction_deg,
+                "inverse_max_path_error_m": float(flown.path_error_m.max()),
+                "path_smoothing_s": float(options.path_smoothing_s),
+                "ripple_deg": ripple["band_rms_deg"], "ripple_qs_rms_deg": ripple["rms_deg"],
+                "ripple_peak_rad_s": ripple["peak_rad_s"],
+                "path_zero_pairs": " ".join(f"{z.real:+.2f}{z.imag:+.2f}j" for z in zeros
+                                            if z.imag > 0.1 and RIPPLE_BAND_RAD_S[0] <= abs(z) <= RIPPLE_BAND_RAD_S[1])}
+        row = {**_row(base, result, ana, command), "wall_s": time.perf_counter() - t0}
+        estimates, margin_row = {"tracking": result.parameters}, None
+        if "margin" in options.methods:
+            # the margin-constrained estimate of the same case
+            t1 = time.perf_counter()
+            limits = MarginConstraints(options.min_phase_margin_deg, options.min_gain_margin_dB, response)
+            held = fit(spec, command, bounds=options.bounds, options=dataclasses.replace(options.fit_options(),
+                                                                                         constraints=limits), workers=1,
+                       plant=opened)
+            write_fit(held, out / "margin", fmu, command.name, control=axes.AXES[axis].control)
+            margin_row = {**_row(base, held, crossover.analyse(held.parameters, plant), command, "margin"),
+                          "wall_s": time.perf_counter() - t1}
+            landscape.write(spec, command, options.fit_options(), options.bounds, response, result, held,
+                            out / "landscape.png", title=f"{name} L{level} ({axis})", plant=opened)
+            estimates["margin"] = held.parameters
+    finally:
+        opened.close()
     # the estimates flown on the nonlinear aircraft (issue 15): their own columns
     from cosim import fly_study
 

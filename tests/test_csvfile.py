@@ -26,6 +26,19 @@ def test_numbers_of_every_size_and_sign_are_pandas_bytes(tmp_path, fmt):
     assert ours.count(b"\n") == n + 1
 
 
+def test_without_a_format_floats_are_pandas_shortest_text(tmp_path):
+    # pandas writes numpy's str of each float: the shortest text that reads back (Python's repr)
+    rng = np.random.default_rng(7)
+    n = 4000
+    x = rng.standard_normal(n) * 10.0 ** rng.integers(-30, 30, n)
+    x[:9] = [0.0, -0.0, np.inf, -np.inf, 1e16, 1e-5, 0.0001, 5e-324, 0.1 + 0.2]
+    frame = pd.DataFrame({"time": np.arange(n) * 0.01, "x": x, "n": rng.integers(-5, 9, n)})
+    write_frame(frame, tmp_path / "ours.csv")
+    frame.to_csv(tmp_path / "pandas.csv", index=False)
+    assert (tmp_path / "ours.csv").read_bytes() == (tmp_path / "pandas.csv").read_bytes()
+    assert b"1e-05" in (tmp_path / "ours.csv").read_bytes()
+
+
 def test_a_study_history_and_an_inverse_frame_are_pandas_bytes(tmp_path):
     from cosim import inverse
     from cosim.master import History

@@ -8,7 +8,7 @@ import time
 import pytest
 
 from cosim.errors import CosimError
-from cosim.executor import CRASHED, OK, STOPPED, mode, run_isolated, run_jobs
+from cosim.executor import CRASHED, OK, STOPPED, Lent, mode, run_isolated, run_jobs
 
 _POISONED = []
 
@@ -167,6 +167,15 @@ def test_the_resource_is_opened_once_per_worker_and_closed(tmp_path, kwargs):
         assert 1 <= len(pids) <= 2 and os.getpid() not in pids
     else:
         assert pids == {os.getpid()}
+
+
+def test_a_lent_resource_serves_every_serial_job_and_stays_open(tmp_path):
+    opened = _Opened(tmp_path)
+    out = list(run_jobs(use, [(x,) for x in range(4)], resource=Lent(opened)))
+    assert [o.value for o in out] == [(os.getpid(), k + 1, k) for k in range(4)]  # one instance, in turn
+    assert opened.uses == 4 and list(tmp_path.iterdir()) == []  # not closed: its owner closes it
+    with pytest.raises(ValueError, match="lent"):
+        run_jobs(use, [(0,), (1,)], resource=Lent(opened), workers=2)
 
 
 def test_run_isolated_turns_a_crash_into_one_line():

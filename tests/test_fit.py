@@ -111,6 +111,26 @@ def test_bounds_parse_and_split():
     assert {round(bx[0][0], 12) for bx in boxes} == {round(v, 12) for v in np.linspace(0.1, 0.3, 5)[:-1]}
 
 
+def test_a_fit_on_a_lent_plant_is_a_fit_on_its_own(pitch_fmu):
+    # a study case fits twice on one open plant: each run starts from a reset, so nothing of
+    # the first fit reaches the second, and the plant stays open for its owner
+    spec = PlantSpec(str(pitch_fmu))
+    ref = builtin()
+    options = FitOptions(splits=1)
+    own = fit(spec, ref, options=options)
+    plant = spec.open()
+    try:
+        fit(spec, ref, options=FitOptions(splits=2), plant=plant)
+        lent = fit(spec, ref, options=options, plant=plant)
+        assert plant.get_output() == plant.get_output()  # still open
+    finally:
+        plant.close()
+    assert (lent.parameters, lent.cost, lent.boxes, lent.simulations) == (own.parameters, own.cost, own.boxes,
+                                                                         own.simulations)
+    assert np.array_equal(lent.history.response_rad, own.history.response_rad)
+    assert lent.uncertainty == own.uncertainty
+
+
 @pytest.mark.slow
 def test_parallel_and_distributed_equal_serial_bit_for_bit(pitch_fmu):
     from distributed import Client, LocalCluster

@@ -39,7 +39,7 @@ from dataclasses import asdict
 
 from cosim import master
 from cosim.errors import CosimError
-from cosim.executor import CRASHED, HUNG, OK, default_workers, mode, run_isolated, run_jobs
+from cosim.executor import CRASHED, HUNG, OK, Lent, default_workers, mode, run_isolated, run_jobs
 from cosim.fit.bounds import (DEFAULT_BOUNDS, DEFAULT_FREE, PARAMS, Bounds, box_centre, box_count, parse_bounds,
                               parse_free, parse_splits)
 from cosim.fit.checkpoint import Checkpoint, fingerprint, read_checkpoint
@@ -106,7 +106,7 @@ def auto_workers(n_boxes, n_steps, cores=None):
 
 def fit(plant_spec, reference, measured=None, bounds=None, options=None, progress=None, workers=1, scheduler=None,
         checkpoint=None, timeout_s=None, isolate=False, plant_response=None, sim_timeout_s=None, limit_s=None,
-        resident=None):
+        resident=None, plant=None):
     """Fit the free pilot parameters with SLSQP in every box; the lowest cost wins.
 
     Parameters
@@ -150,6 +150,10 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
     resident : cosim.executor.Resident, optional
         A worker process holding ``plant_spec`` open (the command line's, which probed the FMU
         there): the boxes' first worker, and where the winner is re-run while it lives.
+    plant : cosim.plant.Plant, optional
+        ``plant_spec`` opened already: when the boxes run here (one worker, no scheduler, not
+        isolated, no resident) they and the winner's re-run fly it, and it is left open (a study
+        case fits twice and draws its landscape on one plant); elsewhere each worker opens its own.
 
     Returns
     -------
@@ -194,12 +198,17 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
     scratch = None
     if scheduler is not None:
         resident = None
-    if mode(len(todo), workers, scheduler, isolate) == "processes" and (resident is None or workers > 1):
+    where = mode(len(todo), workers, scheduler, isolate)
+    if where == "processes" and (resident is None or workers > 1):
         scratch = tempfile.mkdtemp(prefix="cosim-fit-")
         plant_spec_here = dataclasses.replace(plant_spec, scratch_dir=scratch)
         preload_box()  # imported once here, before the workers fork, not once in each
     else:
         plant_spec_here = plant_spec
+    if where != "serial" or resident is not None:
+        plant = None
+    elif plant is not None:
+        plant_spec_here = Lent(plant)
     runs = run_jobs(run_box, [(i, boxes[i]) for i in todo], common=(reference, measured, options),
                     resource=plant_spec_here, workers=workers, scheduler=scheduler, deadline=deadline,
                     isolate=isolate, sim_timeout_s=sim_timeout_s, resident=resident)
@@ -259,6 +268,8 @@ def fit(plant_spec, reference, measured=None, bounds=None, options=None, progres
     elif isolate:
         history, sigma, extra = run_isolated(f"{plant_spec.path}: the winner's re-run", _finish, plant_spec, *finish,
                                              sim_timeout_s=sim_timeout_s)
+    elif plant is not None:
+        history, sigma, extra = finish_on(plant, *finish)
     else:
         history, sigma, extra = _finish(plant_spec, *finish)
     target = history.reference_rad if measured is None else measured.sample(history.time_s)
