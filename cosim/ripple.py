@@ -80,8 +80,9 @@ def ripple_measures(res, axis=None, band_rad_s=RIPPLE_BAND_RAD_S):
         band-passed, RMS), ``peak_rad_s`` (frequency of the residual's spectral peak in the
         band), ``band_rad_s``.
     """
-    from scipy import signal
+    from cosim.scipysignal import signal as scipy_signal
 
+    signal = scipy_signal()
     axis = axis or res.axis
     e = _quasi_steady_residual(res, axis)
     h = float(np.median(np.diff(res.time_s)))

@@ -62,6 +62,9 @@ def preload(engine="auto"):
     for name in ("cosim.crossover", "cosim.fit", "cosim.fmubuild", "cosim.heli.outputs", "cosim.heli.plants",
                  "cosim.inverse", "cosim.landscape", "cosim.results", "cosim.ripple", "cosim.trimchoice", "pandas"):
         importlib.import_module(name)
+    from cosim.scipysignal import signal
+
+    signal()  # every case's transfer function and ripple filter; without scipy.stats (0.4 s)
     import cosim.fmubuild
     cosim.fmubuild.preload()  # each case builds its plant FMU: pymoca, its parser and first parse
     cosim.inverse.default_model()  # the Lynx flight model: its data file's schema check is 0.4 s a case

@@ -15,7 +15,6 @@ tolerance is kept. The result is strictly proper.
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from cosim.errors import CosimError
 from cosim.axes import AXES, CONTROLS, STATES
@@ -70,7 +69,9 @@ def _modal(A, B, out, inp):
 def _poly(res, poles):
     if len(poles) == 0:
         return [0.0], [1.0]
-    num, den = signal.invres(res, poles, [], tol=1e-12, rtype="avg")
+    from cosim.scipysignal import signal
+
+    num, den = signal().invres(res, poles, [], tol=1e-12, rtype="avg")
     num = np.real_if_close(num, tol=1e6).real
     den = np.real_if_close(den, tol=1e6).real
     num = np.trim_zeros(num, "f") if np.any(num != 0) else np.array([0.0])
