@@ -283,6 +283,7 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
         report's sensitivity table (:func:`cosim.cases.sensitivity_table`).
     """
     from cosim import mte
+    from cosim.fit.objective import one_blas_thread
     from cosim.fly_study import study_fmu
 
     options = options or StudyOptions()
@@ -300,10 +301,14 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
     todos = [[c for c in run_cases if not (resume and case_finished(folder / case_dir_name(*c), opts.methods))]
              for folder, opts, run_cases in runs]
     deadline = None if timeout_s is None else time.monotonic() + float(timeout_s)
-    # the idle core's work (cosim.warmup): the GUID check and the pre-build beside preload
-    helper = prebuild(runs, todos, options, ahead=max(1, int(workers))) if scheduler is None else None
-    draw = None
+    # BLAS on one thread in the study's processes (forked from here), as in a fit's boxes: its
+    # matrices are small, and BLAS threads spin on a core a case needs (0.5 -> 0.2 s of CPU)
+    blas = one_blas_thread()
+    blas.__enter__()
+    helper = draw = None
     try:
+        # the idle core's work (cosim.warmup): the GUID check and the pre-build beside preload
+        helper = prebuild(runs, todos, options, ahead=max(1, int(workers))) if scheduler is None else None
         if scheduler is None and any(todos):
             preload(options.engine)
         if options.nonlinear_fmu is None:  # one nonlinear FMU for every case (built here if stale)
@@ -342,6 +347,7 @@ def run_study(out_dir, mtes=MTES, levels=LEVELS, options=None, workers=1, schedu
         for process in (helper, draw):
             if process is not None:
                 process.close()
+        blas.__exit__(None, None, None)
     return table
 
 
