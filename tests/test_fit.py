@@ -120,7 +120,7 @@ def test_a_fit_on_a_lent_plant_is_a_fit_on_its_own(pitch_fmu):
     own = fit(spec, ref, options=options)
     plant = spec.open()
     try:
-        fit(spec, ref, options=FitOptions(splits=2), plant=plant)
+        fit(spec, ref, options=FitOptions(splits=1, pilot=PilotSettings(tau_s=0.2)), plant=plant)  # another fit first
         lent = fit(spec, ref, options=options, plant=plant)
         assert plant.get_output() == plant.get_output()  # still open
     finally:

@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 SCRIPT = """
 import sys
 from cosim.scipysignal import signal
@@ -25,6 +27,7 @@ def _run(code):
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
 
 
+@pytest.mark.slow  # two fresh interpreters importing scipy.signal and scipy.stats
 def test_scipy_signal_loads_without_scipy_stats_and_stats_stays_real():
     out = _run(SCRIPT)
     assert "stats before: False" in out
@@ -36,6 +39,7 @@ def test_scipy_signal_loads_without_scipy_stats_and_stats_stays_real():
     assert out.splitlines()[-1] == plain.splitlines()[-1]
 
 
+@pytest.mark.slow
 def test_a_scipy_that_needs_more_of_stats_gets_the_plain_import():
     # were scipy.signal to take a name from scipy.stats that is not deferred, the import is the plain one
     code = SCRIPT.replace("from cosim.scipysignal import signal\n",
