@@ -100,6 +100,32 @@ def test_plants_of_one_structure_compile_only_their_own_data(tmp_path, monkeypat
     assert compiles() == ["fmi2_cs.c", "model_data.c", "model_ode.c"]
 
 
+def test_a_source_preprocessed_once_in_a_process_is_not_preprocessed_again(tmp_path, monkeypatch, compiles):
+    # the key is the preprocessed text's: in one process, a file with the same bytes and the
+    # same headers beside it has the same text, so only each plant's own data is preprocessed
+    monkeypatch.setenv("COSIM_OBJECT_CACHE", str(tmp_path / "cache"))
+    log = tmp_path / "cc.log"
+
+    def calls():
+        """(preprocessed, compiled) C files since the last call."""
+        lines = log.read_text().splitlines() if log.exists() else []
+        log.unlink(missing_ok=True)
+        return tuple(sorted(next(a for a in line.split() if a.endswith(".c")) for line in lines if line.startswith(f))
+                     for f in ("-E ", "-c "))
+
+    _build(tmp_path, "a", _roll(3.0))
+    calls()
+    second, _ = _build(tmp_path, "b", _roll(4.0))
+    assert calls() == (["model_data.c"], ["model_data.c"])
+    plant = _roll(4.0)
+    plant["den"] = plant["den"] + [0.5]  # another order: other headers, so every file again
+    _build(tmp_path, "c", plant)
+    assert calls()[0] == ["fmi2_cs.c", "model_data.c", "model_ode.c"]
+    # the same binary as a build that preprocesses nothing (no cache at all)
+    monkeypatch.setenv("COSIM_OBJECT_CACHE", "off")
+    assert _build(tmp_path, "d", _roll(4.0))[0] == second
+
+
 def test_builds_at_once_compile_each_shared_object_once(tmp_path, monkeypatch, compiles):
     # the case processes of a study start together: while one compiles an object another
     # needs too, the other waits for it (and takes it from the cache) instead of compiling it

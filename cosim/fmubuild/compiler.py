@@ -102,12 +102,7 @@ def build_shared(sources: list[Path], include: Path, out: Path) -> None:
             compile_cmd = [cc_path, "-c", *flags, src.name, "-o", str(obj)]
             key = None
             if cache is not None:
-                text = _run([cc_path, "-E", "-P", *flags, src.name], src.parent, out.name)
-                digest = hashlib.sha256(_compiler_identity(cc_path))
-                # the flags but not the include folder (a temporary one): its headers are in the text
-                for part in (repr(CFLAGS), src.name, text):
-                    digest.update(b"\0" + part.encode())
-                key = cache / f"{digest.hexdigest()}.o"
+                key = cache / f"{_object_key(cc_path, flags, src, include, out.name)}.o"
                 if key.is_file():
                     shutil.copyfile(key, obj)
                     continue
@@ -119,6 +114,35 @@ def build_shared(sources: list[Path], include: Path, out: Path) -> None:
             todo = [t for t in todo if not (t[3] is not None and _take(t[3], t[2]))]
             _compile(todo, out.name)
         _run([cc_path, "-shared", *CFLAGS, *map(str, objects), "-o", str(out), "-lm"], tmp, out.name)
+
+
+#: ``raw digest -> object key`` of the sources preprocessed in this process (see _object_key).
+_KEYS = {}
+
+
+def _object_key(cc_path, flags, src: Path, include: Path, what) -> str:
+    """The cache key of compiling ``src``: the SHA-256 of the compiler, the flags, the file name
+    and the preprocessed text (``gcc -E -P``; the flags but not the include folder, a temporary
+    one: its headers are in the text).
+
+    Each case's FMU has the same wrapper and ODE sources as the plants of its order before it,
+    and preprocessing one costs a gcc run (20-40 ms). In one process the text is taken again for
+    a file whose bytes, headers (every ``.h`` beside it and in ``include``: the only files the
+    sources include from there) and flags are those of one preprocessed before; the system
+    headers do not change under a running process."""
+    raw = hashlib.sha256(_compiler_identity(cc_path))
+    for part in (repr(CFLAGS).encode(), src.name.encode(), src.read_bytes()):
+        raw.update(b"\0" + part)
+    for h in sorted({*src.parent.glob("*.h"), *include.glob("*.h")}):
+        raw.update(b"\0" + h.name.encode() + b"\0" + h.read_bytes())
+    known = _KEYS.get(raw.digest())
+    if known is None:
+        text = _run([cc_path, "-E", "-P", *flags, src.name], src.parent, what)
+        digest = hashlib.sha256(_compiler_identity(cc_path))
+        for part in (repr(CFLAGS), src.name, text):
+            digest.update(b"\0" + part.encode())
+        known = _KEYS[raw.digest()] = digest.hexdigest()
+    return known
 
 
 def _take(key: Path, obj: Path) -> bool:
