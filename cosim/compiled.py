@@ -30,10 +30,12 @@ from numba import types
 from numba.extending import overload
 
 from cosim.errors import CosimError
+from cosim.fmi_address import fmi_call
 from cosim.pilot import loop_coefficients
 from cosim.protocol import RUNAWAY_RAD, FMUError, LoopRun, bad_output
 
-__all__ = ["can_compile", "CompiledLoop", "ENGINES", "loop_kind", "preload", "pilot_step", "fmi_transfer", "fmi_step"]
+__all__ = ["can_compile", "CompiledLoop", "ENGINES", "loop_kind", "preload", "pilot_step", "fmi_transfer", "fmi_step",
+           "lockstep", "loop_failure", "DONE"]
 
 ENGINES = ("auto", "fmpy", "compiled")
 
@@ -95,6 +97,8 @@ def _transfer(call, comp, vr, nvr, values, nvalues, fmi3):
 
 @overload(_transfer, inline="always")
 def _transfer_compiled(call, comp, vr, nvr, values, nvalues, fmi3):
+    if isinstance(call, types.Integer):  # an FMI 2 function's address (cosim.fmi_address)
+        return lambda call, comp, vr, nvr, values, nvalues, fmi3: fmi_call(call, (comp, vr, nvr, values))
     if isinstance(fmi3, types.NoneType):
         return lambda call, comp, vr, nvr, values, nvalues, fmi3: call(comp, vr, nvr, values)
     return lambda call, comp, vr, nvr, values, nvalues, fmi3: call(comp, vr, nvr, values, nvalues)
@@ -112,6 +116,8 @@ def _step(call, comp, t_s, h_s, fmi3):
 
 @overload(_step, inline="always")
 def _step_compiled(call, comp, t_s, h_s, fmi3):
+    if isinstance(call, types.Integer):
+        return lambda call, comp, t_s, h_s, fmi3: (fmi_call(call, (comp, t_s, h_s, np.int32(1))), False)
     if isinstance(fmi3, types.NoneType):
         return lambda call, comp, t_s, h_s, fmi3: (call(comp, t_s, h_s, 1), False)
 
@@ -183,6 +189,10 @@ def _loop(set_in, do_step, get_out, comp, vr_in, vr_out, val_in, val_out, vin, v
     return DONE, n, 0
 
 
+#: the loop, for a compiled caller that starts the run itself (cosim.compiled_run)
+lockstep = _loop
+
+
 def loop_kind(plant):
     """What :func:`preload` needs to know of a plant to ready its loop: ``(fmi_major,
     input_type, output_type, driven)``; plain values, so a probe in a worker can send it back."""
@@ -218,6 +228,10 @@ def preload(fmi_major=2, input_type="Float64", output_type="Float64", driven=Fal
           np.zeros(0), np.zeros(0), fmi3, drives, np.zeros(3), 0.0, 0.0)
     from cosim.compiled_cost import tracking_cost
     from cosim.compiled_margins import margin_scan
+    from cosim.compiled_run import preload as preload_run
+
+    if fmi_major == 2 and not driven:
+        preload_run()  # a fit's runs (cosim.compiled_run.fly_cost)
 
     # the fit's cost (cosim.master.TrackingCost) and its margins' scans (cosim.margins)
     tracking_cost(coef, np.zeros(2), np.zeros(2), coef)
@@ -385,13 +399,20 @@ class CompiledLoop:
                                 float(step_s), a, b_old, b_new, int(m), float(self._in_scale), float(self._out_scale),
                                 y, u, self._fmi3, drives, self._board if board is None else board, float(in_base),
                                 float(out_base))
-        if code in _CALLS:
-            self.plant.mark_failed(status)
-            label = _STATUS.get(status, f"status {status}")
-            raise FMUError(f"{self.path}: {_CALLS[code]} at t = {t[k] - t[0]:g} s failed with status {status} "
-                           f"({label}){self.plant.fmu_said()}")
-        if code == BAD_OUTPUT:
-            raise bad_output(self.path, y[k], t[k])
-        if code == TERMINATED:
-            raise FMUError(f"{self.path}: the FMU asked to terminate at t = {t[k] - t[0]:g} s")
+        if code != DONE:
+            raise loop_failure(self.plant, code, k, status, t, y)
         return LoopRun(y, u)
+
+
+def loop_failure(plant, code, k, status, time_s, y):
+    """The :class:`cosim.protocol.FMUError` of a loop that ended with ``(code, k, status)``
+    short of DONE, the plant told of a failed FMU call (so that its next reset starts afresh)."""
+    t = time_s
+    if code in _CALLS:
+        plant.mark_failed(status)
+        label = _STATUS.get(status, f"status {status}")
+        return FMUError(f"{plant.path}: {_CALLS[code]} at t = {t[k] - t[0]:g} s failed with status {status} "
+                        f"({label}){plant.fmu_said()}")
+    if code == BAD_OUTPUT:
+        return bad_output(plant.path, y[k], t[k])
+    return FMUError(f"{plant.path}: the FMU asked to terminate at t = {t[k] - t[0]:g} s")

@@ -245,6 +245,7 @@ class Flight:
         self.course = course
         self.engine = engine
         self._resolved = None
+        self._fast = None  # (tracking cost, its LoopCost or None), on the first cost()
 
     def fly(self, Kp, TL_s, TI_s, tau_s, TN_s, step_s):
         """One closed-loop run from rest with these pilot parameters (see :func:`simulate`);
@@ -256,10 +257,7 @@ class Flight:
             When the FMU fails, or returns NaN or infinity, or the loop runs away.
         """
         plant = self.plant
-        if self._resolved is None:
-            engine, _ = resolve_engine(plant, self.engine)
-            self._resolved = (engine, getattr(plant, "check_drives", None), getattr(plant, "output_unit", ""))
-        engine, check, unit = self._resolved
+        engine, check, unit = self._resolved or self._resolve()
         t, r = self.course.time_s, self.course.reference_rad
         if check is not None:
             check(t[0], t[-1])
@@ -271,6 +269,37 @@ class Flight:
             else:
                 run = _run_fmpy(plant, r, t, Kp, TL_s, TI_s, tau_s, TN_s, step_s, board)
         return History(t, r, run.response_rad, run.pilot_output_rad, unit)
+
+    def _resolve(self):
+        plant = self.plant
+        engine, _ = resolve_engine(plant, self.engine)
+        self._resolved = (engine, getattr(plant, "check_drives", None), getattr(plant, "output_unit", ""))
+        return self._resolved
+
+    def cost(self, tracking, Kp, TL_s, TI_s, tau_s, TN_s, step_s):
+        """``tracking(self.fly(Kp, ...).response_rad)``, the same number: on the compiled engine
+        one compiled call starts, flies and scores the run where the plant allows it
+        (:class:`cosim.compiled_run.LoopCost`; a fit's run costs a third less CPU).
+
+        Parameters
+        ----------
+        tracking : TrackingCost
+            The cost of a response; the same object on every call.
+        """
+        fast = self._fast
+        if fast is None or fast[0] is not tracking:
+            fast = self._fast = (tracking, self._loop_cost(tracking))
+        if fast[1] is not None:
+            return fast[1](Kp, TL_s, TI_s, tau_s, TN_s, step_s)
+        return tracking(self.fly(Kp, TL_s, TI_s, tau_s, TN_s, step_s).response_rad)
+
+    def _loop_cost(self, tracking):
+        if (self._resolved or self._resolve())[0] != "compiled" or not isinstance(tracking, TrackingCost):
+            return None
+        from cosim.compiled_run import LoopCost
+
+        return LoopCost(self.plant, self.course, tracking) if LoopCost.usable(self.plant, self.course, tracking) \
+            else None
 
 
 def resolve_engine(plant, engine):

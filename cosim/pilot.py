@@ -76,6 +76,7 @@ __all__ = [
     "lead_lag_coefficients",
     "delay_taps",
     "loop_coefficients",
+    "loop_ranges",
 ]
 
 
@@ -213,6 +214,12 @@ _RANGES = {name: (lim.get("low_exclusive", lim.get("low")), "low_exclusive" in l
            for name, lim in LIMITS.items() if isinstance(lim, dict)}
 _LOOP_LIMITS = (("Kp", "Kp"), ("TL", "TL_s"), ("TI", "TI_s"), ("tau_s", "tau_s"), ("TN_s", "TN_s"),
                 ("step_s", "step_s"))
+
+
+def loop_ranges():
+    """``[(low, low exclusive, high)]`` of Kp, TL_s, TI_s, tau_s, TN_s and step_s, the tests
+    :func:`loop_coefficients` holds them to (floats and bools), for a compiled twin."""
+    return [(float(_RANGES[limit][0]), bool(_RANGES[limit][1]), float(_RANGES[limit][2])) for limit, _ in _LOOP_LIMITS]
 
 
 def loop_coefficients(Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.TN_s, step_s=_PILOT.step_s):

@@ -26,7 +26,6 @@ import os
 import shutil
 import tempfile
 import zipfile
-from dataclasses import dataclass, field
 
 import fmpy
 from fmpy.fmi1 import FMICallException
@@ -36,42 +35,15 @@ from cosim.errors import CosimError
 from cosim.fmufile import check_archive, inspect, read_description
 from cosim.fmulog import FMULog
 from cosim.operating import OperatingPoint
+from cosim.plantspec import PlantSpec
 from cosim.protocol import FMUError
 from cosim.validation import check as validate
 from cosim.variables import accessor
 
-# FMUError, check_archive and inspect are also offered here; their homes are cosim.protocol
-# and cosim.fmufile (so are the archive limits, MAX_MEMBER_BYTES and the like)
+# FMUError, check_archive, inspect and PlantSpec are also offered here; their homes are
+# cosim.protocol, cosim.fmufile (so are the archive limits, MAX_MEMBER_BYTES and the like)
+# and cosim.plantspec
 __all__ = ["Plant", "PlantSpec", "inspect", "check_archive", "FMUError"]
-
-
-@dataclass(frozen=True)
-class PlantSpec:
-    """Everything needed to open a plant again, e.g. in a worker process (picklable, hashable).
-
-    ``holds`` and ``params`` are sorted ``(name, value)`` pairs, a value a number or a tuple
-    (an array); ``drives`` are ``(name, times, values)`` with tuples of floats (s, FMU units);
-    ``log_file`` collects the FMU's messages (``fmu.log``).
-    """
-
-    path: str
-    input: str | None = None
-    output: str | None = None
-    sign: float = 1.0
-    holds: tuple = ()
-    params: tuple = ()
-    scratch_dir: str | None = field(default=None, compare=False)
-    drives: tuple = ()
-    lenient: bool = False
-    output_unit_ok: bool = False
-    log_file: str | None = field(default=None, compare=False)
-    increments: str | None = None
-
-    def open(self):
-        return Plant(self.path, self.input, self.output, sign=self.sign, holds=dict(self.holds),
-                     params=dict(self.params), scratch_dir=self.scratch_dir, drives=self.drives,
-                     lenient=self.lenient, output_unit_ok=self.output_unit_ok, log_file=self.log_file,
-                     increments=self.increments)
 
 
 class Plant:
@@ -310,12 +282,14 @@ class Plant:
         self.check_drives(time_s[0], time_s[-1])
         return [(d.vr, d.type, d.at(time_s)) for _, d in self._drive_set]
 
-    def reset(self, start_time=0.0):
+    def reset(self, start_time=0.0, refused=False):
         """Bring the FMU back to its initial state, ready for a run from ``start_time`` (s).
 
         After an Error the instance is freed and a new one made; after a Fatal (when FMI allows
         no further call at all) the FMU is extracted and loaded afresh, so that a run never
-        depends on what an earlier run met.
+        depends on what an earlier run met. ``refused``: fmi2Reset was called and failed
+        already (in a compiled start, :meth:`start_steps`): a fresh instance, as after a failed
+        reset here.
         """
         try:
             if self._fatal:
@@ -325,22 +299,45 @@ class Plant:
                 self._free_instance()
                 self._instantiate()
                 self._broken = False
-            elif self._initialised:
-                try:
-                    self._fmu.reset()
-                except FMICallException:
-                    # some FMUs do not support reset: start a fresh instance instead
-                    self._free_instance()
-                    self._instantiate()
+            elif self._initialised and (refused or not self._fmu_reset()):
+                # some FMUs do not support reset: start a fresh instance instead
+                self._free_instance()
+                self._instantiate()
             self._initialise(start_time)
         except FMICallException as exc:
-            self.mark_failed(exc.status)
-            raise FMUError(f"{self.path}: initialisation failed: {exc}{self.fmu_said()}") from None
+            raise self.start_failed(exc) from None
         except FMUError:
             raise
         except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions (e.g. instantiate -> NULL)
             self._broken = True
             raise FMUError(f"{self.path}: cannot start a new run: {str(exc).splitlines()[0]}") from None
+
+    def _fmu_reset(self):
+        try:
+            self._fmu.reset()
+            return True
+        except FMICallException:
+            return False
+
+    def start_steps(self):
+        """What a compiled loop may do itself of :meth:`reset` for the next run, the same calls:
+        ``"reset"`` (fmi2Reset, then the initialisation), ``"initialise"`` (a fresh instance:
+        the initialisation only), or ``""``: :meth:`reset` must run (FMI 3, values to write,
+        drives, an operating point, a reload or a new instance after a failure)."""
+        if (self.fmi_major != 2 or self.binding.writes or self._drive_set or self.increments is not None
+                or self._broken or self._fatal):
+            return ""
+        return "reset" if self._initialised else "initialise"
+
+    def started(self):
+        """Record a compiled start (:meth:`start_steps`) that went through."""
+        self._initialised = True
+
+    def start_failed(self, exc):
+        """The FMUError of an initialisation whose FMI call failed (fmpy's FMICallException
+        ``exc``, here or in a compiled start), the plant marked failed."""
+        self.mark_failed(exc.status)
+        return FMUError(f"{self.path}: initialisation failed: {exc}{self.fmu_said()}")
 
     def set_input(self, value_rad):
         """Set the plant input (rad; sign and unit applied)."""

@@ -301,6 +301,7 @@ class Objective:
         self._cost = master.TrackingCost(self._weights, self._target)
         fixed = options.fixed_values()
         self._take = tuple((options.free.index(n), None) if n in options.free else (None, fixed[n]) for n in PARAMS)
+        self._step_s = options.pilot.step_s
 
     def history(self, x):
         """The closed loop flown with pilot ``x`` (not counted, not memoised)."""
@@ -312,7 +313,8 @@ class Objective:
         cost = self.cache.get(key)
         if cost is None:
             self.simulations += 1
-            cost = self.cache[key] = self._cost(self.history(key).response_rad)
+            Kp, TL, TI, tau, TN = (key[i] if i is not None else v for i, v in self._take)
+            cost = self.cache[key] = self._flight.cost(self._cost, Kp, TL, TI, tau, TN, self._step_s)
         return cost
 
 
