@@ -9,8 +9,10 @@ FMU calls of :meth:`cosim.plant.Plant.reset` itself, through the FMU's own funct
 same order with the same arguments, as fmpy makes them (FMI 2.0 sec. 2.1, 4.2.4)::
 
     fmi2Reset(c)                                      # after the first run
+    fmi2SetReal(c, &vr, 1, &value)                   # each Real parameter
     fmi2SetupExperiment(c, fmi2False, 0.0, startTime, fmi2False, 0.0)
     fmi2EnterInitializationMode(c)
+    fmi2SetReal(c, &vr, 1, &value)                   # each held input
     fmi2SetReal(c, &vr_input, 1, &start)              # the input's start value
     fmi2ExitInitializationMode(c)
 
@@ -19,8 +21,8 @@ then the loop (:func:`cosim.compiled.lockstep`, the same compiled function) and 
 refused fmi2Reset makes a fresh instance (:meth:`cosim.plant.Plant.reset` with ``refused``),
 another failing call raises the same one-line FMUError (fmpy's own words for the call,
 :class:`fmpy.fmi1.FMICallException`) and marks the plant. The watchdog's board is kept as in
-:meth:`cosim.master.Flight.fly`. Only an FMI 2 plant with nothing to write but its input, no
-drives and no operating point starts here (:meth:`cosim.plant.Plant.start_steps`); any other,
+:meth:`cosim.master.Flight.fly`. Only an FMI 2 plant that writes Real parameters and holds only,
+with no drives and no operating point, starts here (:meth:`cosim.plant.Plant.start_steps`); any other,
 and a plant after a failure, is reset by the plant, and the call flies and scores it.
 """
 
@@ -46,19 +48,38 @@ _GET, _SET, _STEP, _RESET, _SETUP, _ENTER, _EXIT = range(len(CALLS))
 #: How a run starts: the plant has started it (NOTHING), or the initialisation, or fmi2Reset first.
 NOTHING, INITIALISE, RESET = 0, 1, 2
 _MODES = {"initialise": INITIALISE, "reset": RESET}
+#: The phases of a write (cosim.binding.Write.phase) in :meth:`LoopCost.writes`.
+PARAMETER, HOLD = 0, 1
 #: :func:`fly_cost`'s codes for a failed start, after the loop's own (cosim.compiled DONE ... STEP)
 _FAILED = 100  # + the index of the call in CALLS
 BAD_PILOT = 99
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _start(calls, comp, mode, start_s, vr_in, val_in):
-    """The FMI 2 calls of :meth:`cosim.plant.Plant.reset` for a plant that writes only its input
-    (fmpy's order and arguments); ``(index of the failed call or -1, its status)``."""
+def _write(set_real, comp, writes, phase):
+    """fmi2SetReal of each write of ``phase`` in turn (one value reference each, as fmpy's
+    ``setReal([vr], [value])``); the first failing status, or 0."""
+    vrs, values, phases = writes
+    for i in range(phases.shape[0]):
+        if phases[i] == phase:
+            st = fmi_call(set_real, (comp, vrs.ctypes.data + 4 * i, 1, values.ctypes.data + 8 * i))
+            if st > 1:
+                return st
+    return 0
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _start(calls, comp, mode, start_s, vr_in, val_in, writes):
+    """The FMI 2 calls of :meth:`cosim.plant.Plant.reset` (its initialisation) for a plant that
+    writes Real parameters and holds only, in fmpy's order with fmpy's arguments; ``(index of
+    the failed call in CALLS or -1, its status)``."""
     if mode == RESET:
         st = fmi_call(calls[_RESET], (comp,))
         if st > 1:
             return _RESET, st
+    st = _write(calls[_SET], comp, writes, PARAMETER)
+    if st > 1:
+        return _SET, st
     false = np.int32(0)
     st = fmi_call(calls[_SETUP], (comp, false, 0.0, start_s, false, 0.0))
     if st > 1:
@@ -66,6 +87,9 @@ def _start(calls, comp, mode, start_s, vr_in, val_in):
     st = fmi_call(calls[_ENTER], (comp,))
     if st > 1:
         return _ENTER, st
+    st = _write(calls[_SET], comp, writes, HOLD)
+    if st > 1:
+        return _SET, st
     st = fmi_call(calls[_SET], (comp, vr_in, 1, val_in))
     if st > 1:
         return _SET, st
@@ -76,13 +100,14 @@ def _start(calls, comp, mode, start_s, vr_in, val_in):
 
 
 @numba.njit(cache=True, nogil=True)
-def fly_cost(calls, comp, mode, vr_in, vr_out, val_in, val_out, vin, vout, n_in, off_in, n_out, off_out, in_start,
-             t, r, Kp, TL_s, TI_s, tau_s, TN_s, h, lows, exclusive, highs, gemv, coef, in_scale, out_scale, y, u, board,
+def fly_cost(calls, comp, mode, writes, vr_in, vr_out, val_in, val_out, vin, vout, n_in, off_in, n_out, off_out,
+             in_start, t, r, Kp, TL_s, TI_s, tau_s, TN_s, h, lows, exclusive, highs, gemv, coef, in_scale, out_scale, y, u, board,
              weights, target, scratch):
     """The pilot's coefficients, then start (``mode``), fly and score one run; ``(code, k,
     status, cost)``.
 
-    ``calls`` are the addresses of :data:`CALLS`; the coefficients' arguments are those of
+    ``calls`` are the addresses of :data:`CALLS`, ``writes`` the plant's Real parameters and
+    holds (:meth:`LoopCost.writes`); the coefficients' arguments are those of
     :func:`cosim.compiled_pilot.coefficients` (``coef`` its array), the loop's those of
     :func:`cosim.compiled.lockstep`, the cost's those of
     :func:`cosim.compiled_cost.tracking_cost` (of ``y``). ``code`` is the loop's (DONE with
@@ -94,7 +119,7 @@ def fly_cost(calls, comp, mode, vr_in, vr_out, val_in, val_out, vin, vout, n_in,
         return BAD_PILOT, 0, 0, 0.0
     if mode != NOTHING:
         vin[off_in] = in_start
-        failed, st = _start(calls, comp, mode, t[0], vr_in, val_in)
+        failed, st = _start(calls, comp, mode, t[0], vr_in, val_in, writes)
         if failed >= 0:
             return _FAILED + failed, 0, st, 0.0
     code, k, st = lockstep(calls[_SET], calls[_STEP], calls[_GET], comp, vr_in, vr_out, val_in, val_out, vin, vout,
@@ -116,7 +141,7 @@ def preload():
     one, two, none = np.zeros(1), np.zeros(2), np.zeros(0)
     lows, exclusive, highs = ranges()
     # a pilot out of range (a negative Kp): the call ends before any FMU or BLAS call
-    fly_cost(np.zeros(len(CALLS), dtype=np.uint64), 0, NOTHING, 0, 0, 0, 0, one, one, 1, 0, 1, 0, 0.0, none, none,
+    fly_cost(np.zeros(len(CALLS), dtype=np.uint64), 0, NOTHING, LoopCost.writes(()), 0, 0, 0, 0, one, one, 1, 0, 1, 0, 0.0, none, none,
              -1.0, 0.3, 0.5, 0.15, 0.1, 0.01, lows, exclusive, highs, 0, np.zeros(COEFFICIENTS), 1.0, 1.0, two, two,
              np.zeros(3), one, two, one)
 
@@ -157,7 +182,17 @@ class LoopCost:
         self._addresses = (self._vr_in.ctypes.data, self._vr_out.ctypes.data, self._vin.ctypes.data,
                            self._vout.ctypes.data)
         self._calls = self._loaded = None
+        self._writes = self.writes(plant.binding.writes)
         self._ranges, self._gemv, self._coef = ranges(), numpy_gemv(), np.zeros(COEFFICIENTS)
+
+    @staticmethod
+    def writes(writes):
+        """``(value references, values, phases)`` of a plant's writes
+        (:class:`cosim.binding.Write`, FMI 2 Real scalars: :meth:`cosim.plant.Plant.start_steps`)
+        in their order, the phases :data:`PARAMETER` and :data:`HOLD`."""
+        return (np.array([w.vr for w in writes], dtype=np.uint32),
+                np.array([w.values[0] for w in writes], dtype=np.float64),
+                np.array([PARAMETER if w.phase == "parameter" else HOLD for w in writes], dtype=np.int64))
 
     @staticmethod
     def usable(plant, course, tracking):
@@ -225,7 +260,7 @@ class LoopCost:
         comp = self.plant.fmu.component
         comp = comp.value if hasattr(comp, "value") else comp
         in_scale, out_scale = self._scales
-        return fly_cost(calls, comp, mode, *self._addresses, self._vin, self._vout, self._vin.size, self._off_in,
+        return fly_cost(calls, comp, mode, self._writes, *self._addresses, self._vin, self._vout, self._vin.size, self._off_in,
                         self._vout.size, self._off_out, self._in_start, self.time_s, self.reference_rad, *pilot,
                         *self._ranges, self._gemv, self._coef, in_scale, out_scale, self._y, self._u, board,
                         self.weights, self.target_rad, self._scratch)

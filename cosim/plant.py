@@ -179,6 +179,9 @@ class Plant:
         self._writers = {w.type: accessor(self._fmu, self.fmi_major, w.type)[0] for w in b.writes}
         self._drive_set = [(accessor(self._fmu, self.fmi_major, d.type)[0], d) for d in b.drives]
         self._initialised = self._broken = self._fatal = False
+        self._simple_start = (self.fmi_major == 2 and not self._drive_set and self.increments is None
+                              and all(w.type == "Real" and w.phase != "structural" and len(w.values) == 1
+                                      for w in b.writes))
 
     def _instantiate(self):
         """Instantiate with a logger that keeps the FMU's messages (the last few, for error
@@ -322,10 +325,10 @@ class Plant:
     def start_steps(self):
         """What a compiled loop may do itself of :meth:`reset` for the next run, the same calls:
         ``"reset"`` (fmi2Reset, then the initialisation), ``"initialise"`` (a fresh instance:
-        the initialisation only), or ``""``: :meth:`reset` must run (FMI 3, values to write,
-        drives, an operating point, a reload or a new instance after a failure)."""
-        if (self.fmi_major != 2 or self.binding.writes or self._drive_set or self.increments is not None
-                or self._broken or self._fatal):
+        the initialisation only), or ``""``: :meth:`reset` must run (FMI 3, writes other than
+        Real parameters and holds, drives, an operating point, a reload or a new instance after
+        a failure)."""
+        if not self._simple_start or self._broken or self._fatal:
             return ""
         return "reset" if self._initialised else "initialise"
 

@@ -14,11 +14,172 @@ from scipy.optimize._numdiff import approx_derivative
 from cosim import master, watchdog
 from cosim.compiled_cost import pairwise_sum
 from cosim.errors import CosimError
+from cosim.protocol import FMUError
 from cosim.fit.fdiff import ForwardDifferences
 from cosim.margins import PlantResponse, pilot_margins, unwrap_phase
 from cosim.pilot import loop_coefficients, zoh_delay_coefficients
 from cosim.reference import builtin
 from cosim.units import DEG_PER_RAD
+
+
+# -- a fit's run in one compiled call (cosim.compiled_run, cosim.compiled_pilot) --------------
+
+def _random_pilots(n, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        TI = 10 ** rng.uniform(-2, 0.5)
+        yield (10 ** rng.uniform(-2, 1), 10 ** rng.uniform(-2, 0.5), TI, float(rng.choice([0.15, 0.155, 0.0, 0.1, rng.uniform(0, 0.3)])),
+               float(rng.choice([0.1, 0.0, TI, rng.uniform(0.01, 0.3)])), float(rng.choice([0.01, 0.005, 0.02])))
+
+
+def test_compiled_coefficients_are_loop_coefficients_to_the_bit():
+    from cosim.compiled_pilot import COEFFICIENTS, agrees, coefficients, numpy_gemv, ranges
+
+    gemv = numpy_gemv()
+    assert gemv and agrees(gemv)  # numpy's own dgemv found (else the fit keeps the Python route)
+    lows, exclusive, highs = ranges()
+    out = np.zeros(COEFFICIENTS)
+    refused = 0
+    pilots = list(_random_pilots(3000, 3)) + [(-0.1, 0.3, 0.5, 0.15, 0.1, 0.01), (0.2, 0.3, 0.0, 0.15, 0.1, 0.01),
+                                              (0.2, math.nan, 0.5, 0.15, 0.1, 0.01), (0.2, 0.3, 0.5, -0.01, 0.1, 0.01)]
+    for p in pilots:
+        m = coefficients(*p, lows, exclusive, highs, gemv, out)
+        try:
+            a, b_old, b_new, m_ref = loop_coefficients(*p[:3], tau_s=p[3], TN_s=p[4], step_s=p[5])
+        except CosimError:
+            assert m == -1, p
+            refused += 1
+            continue
+        assert m == m_ref, p
+        assert np.array_equal(out[:4], a) and np.array_equal(out[4:6], b_old) and np.array_equal(out[6:8], b_new), p
+    assert refused >= 4
+
+
+def _flight(plant, target=None):
+    course = master.Course.of(builtin(), 0.01)
+    tracking = master.TrackingCost(master.cost_weights(course.time_s), course.reference_rad if target is None
+                                   else target)
+    return master.Flight(plant, course, "compiled"), course, tracking
+
+
+PILOTS = [(0.2, 0.35, 0.5, 0.15, 0.1), (0.5, 0.1, 1.0, 0.15, 0.0), (0.05, 1.2, 0.3, 0.18, 0.12)]
+
+
+@pytest.mark.cbuild
+def test_loop_cost_is_the_flights_cost_to_the_bit(pitch_fmu, fault_fmu):
+    from cosim.compiled_run import LoopCost
+    from cosim.plant import Plant
+
+    # the pitch plant writes nothing; the fault FMU, unarmed, writes two Real parameters
+    for plant in (Plant(pitch_fmu), Plant(fault_fmu, params={"fault": 0.0, "u_limit": 10.0})):
+        with plant:
+            flight, course, tracking = _flight(plant)
+            assert LoopCost.usable(plant, course, tracking) and plant.start_steps() == "initialise"
+            fused = LoopCost(plant, course, tracking)
+            for p in PILOTS * 2:  # the first run initialises, the others reset; fly() in between
+                assert fused(*p, 0.01) == tracking(flight.fly(*p, 0.01).response_rad), p
+                assert flight.cost(tracking, *p, 0.01) == tracking(flight.fly(*p, 0.01).response_rad), p
+            assert plant.start_steps() == "reset"
+
+
+@pytest.mark.cbuild
+@pytest.mark.parametrize("name", ["discard", "error", "fatal", "nan", "runaway"])
+def test_loop_cost_meets_a_fault_as_the_flight_does(fault_fmu, name):
+    from cosim.compiled_run import LoopCost
+    from cosim.plant import Plant
+
+    code = {"discard": 1, "error": 2, "fatal": 3, "nan": 4, "runaway": 6}[name]
+    messages = []
+    for fused in (False, True):
+        with Plant(fault_fmu, params={"fault": float(code), "fault_step": 50.0}) as plant:
+            flight, course, tracking = _flight(plant)
+            run = LoopCost(plant, course, tracking) if fused else (lambda *p: tracking(flight.fly(*p).response_rad))
+            for _ in range(2):  # the next run after the fault starts afresh and meets it again
+                with pytest.raises(FMUError) as exc:
+                    run(*PILOTS[0], 0.01)
+                messages.append(str(exc.value))
+            assert watchdog.board_view()[watchdog.STARTED] == 0.0
+    assert messages[:2] == messages[2:] and "\n" not in messages[0]
+
+
+class _Refusing:
+    """A LoopCost whose FMI function ``name`` answers ``status`` (a ctypes callback in its place)."""
+
+    def __new__(cls, plant, course, tracking, name, status):
+        import ctypes
+
+        from cosim.compiled_run import CALLS, LoopCost
+
+        class Refusing(LoopCost):
+            def _functions(self):
+                calls = super()._functions().copy()
+                calls[CALLS.index(name)] = ctypes.cast(self.refuse, ctypes.c_void_p).value
+                return calls
+
+        fused = Refusing(plant, course, tracking)
+        n_args = {"fmi2Reset": 1, "fmi2SetupExperiment": 6, "fmi2SetReal": 4}[name]
+        proto = ctypes.CFUNCTYPE(ctypes.c_int, *[ctypes.c_size_t] * n_args) if name != "fmi2SetupExperiment" else \
+            ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_size_t, ctypes.c_int, ctypes.c_double, ctypes.c_double,
+                             ctypes.c_int, ctypes.c_double)
+        fused.refuse = proto(lambda *args: status)
+        return fused
+
+
+def test_loop_cost_after_a_refused_reset_starts_a_fresh_instance(pitch_fmu):
+    from cosim.plant import Plant
+
+    with Plant(pitch_fmu) as plant:
+        flight, course, tracking = _flight(plant)
+        want = tracking(flight.fly(*PILOTS[0], 0.01).response_rad)
+        fused = _Refusing(plant, course, tracking, "fmi2Reset", 3)
+        assert plant.start_steps() == "reset"
+        assert fused(*PILOTS[0], 0.01) == want  # plant.reset(refused=True): a new instance, initialised
+        assert plant.start_steps() == "reset"
+
+
+@pytest.mark.parametrize("name, status", [("fmi2SetupExperiment", 3), ("fmi2SetupExperiment", 2),
+                                          ("fmi2SetReal", 4)])
+def test_a_failed_compiled_start_is_fmpys_one_line_error(pitch_fmu, name, status):
+    from cosim.plant import Plant
+
+    with Plant(pitch_fmu) as plant:
+        flight, course, tracking = _flight(plant)
+        fused = _Refusing(plant, course, tracking, name, status)
+        with pytest.raises(FMUError) as exc:
+            fused(*PILOTS[0], 0.01)
+        label = {2: "discard", 3: "error", 4: "fatal"}[status]
+        assert str(exc.value) == (f"{pitch_fmu}: initialisation failed: {name} failed with status {status} "
+                                  f"({label}).")
+        # marked as fmpy's path marks it: after Error a new instance, after Fatal a reload
+        assert plant.start_steps() == ("" if status >= 3 else "initialise")
+        assert flight.cost(tracking, *PILOTS[0], 0.01) == tracking(flight.fly(*PILOTS[0], 0.01).response_rad)
+
+
+def test_loop_cost_keeps_the_watchdog_board(pitch_fmu):
+    from cosim.compiled_run import LoopCost
+    from cosim.plant import Plant
+
+    with Plant(pitch_fmu) as plant:
+        flight, course, tracking = _flight(plant)
+        board = watchdog.board_view()
+        board[:] = -1.0
+        LoopCost(plant, course, tracking)(*PILOTS[0], 0.01)
+        n = course.time_s.size
+        assert board[watchdog.STARTED] == 0.0 and board[watchdog.STEP] == n - 1
+        assert board[watchdog.T_S] == course.time_s[n - 2]
+
+
+def test_loop_cost_refuses_a_pilot_out_of_range_in_loop_coefficients_words(pitch_fmu):
+    from cosim.compiled_run import LoopCost
+    from cosim.plant import Plant
+
+    with Plant(pitch_fmu) as plant:
+        flight, course, tracking = _flight(plant)
+        with pytest.raises(CosimError) as want:
+            flight.fly(0.2, 0.35, -0.5, 0.15, 0.1, 0.01)
+        with pytest.raises(CosimError) as got:
+            LoopCost(plant, course, tracking)(0.2, 0.35, -0.5, 0.15, 0.1, 0.01)
+        assert str(got.value) == str(want.value)
 
 
 def test_pairwise_sum_is_numpys_sum():
