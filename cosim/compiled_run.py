@@ -16,7 +16,7 @@ same order with the same arguments, as fmpy makes them (FMI 2.0 sec. 2.1, 4.2.4)
     fmi2SetReal(c, &vr_input, 1, &start)              # the input's start value
     fmi2ExitInitializationMode(c)
 
-then the loop (:func:`cosim.compiled.lockstep`, the same compiled function) and the cost
+then the loop (:func:`cosim.lockstep.lockstep`, the same compiled function) and the cost
 (:func:`cosim.compiled_cost.tracking_cost`). A failing call ends as it does in fmpy's path: a
 refused fmi2Reset makes a fresh instance (:meth:`cosim.plant.Plant.reset` with ``refused``),
 another failing call raises the same one-line FMUError (fmpy's own words for the call,
@@ -33,7 +33,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from cosim import watchdog
-from cosim.compiled import DONE, loop_failure, lockstep
+from cosim.lockstep import DONE, lockstep, loop_failure
 from cosim.compiled_cost import tracking_cost
 from cosim.fmi_address import address, fmi_call
 from cosim.compiled_pilot import COEFFICIENTS, agrees, coefficients, numpy_gemv, ranges
@@ -109,7 +109,7 @@ def fly_cost(calls, comp, mode, writes, vr_in, vr_out, val_in, val_out, vin, vou
     ``calls`` are the addresses of :data:`CALLS`, ``writes`` the plant's Real parameters and
     holds (:meth:`LoopCost.writes`); the coefficients' arguments are those of
     :func:`cosim.compiled_pilot.coefficients` (``coef`` its array), the loop's those of
-    :func:`cosim.compiled.lockstep`, the cost's those of
+    :func:`cosim.lockstep.lockstep`, the cost's those of
     :func:`cosim.compiled_cost.tracking_cost` (of ``y``). ``code`` is the loop's (DONE with
     the cost), :data:`BAD_PILOT` for a pilot parameter out of its range (nothing called), or
     ``100 + i`` when the start's call ``CALLS[i]`` returned ``status``.
@@ -130,6 +130,7 @@ def fly_cost(calls, comp, mode, writes, vr_in, vr_out, val_in, val_out, vin, vou
     return code, k, st, tracking_cost(weights, target, y, scratch)
 
 
+_RANGES = ranges()  # the pilot's range tests, as arrays (shared by every LoopCost: read only)
 _AGREES = []  # whether cosim.compiled_pilot agrees with cosim.pilot here (once per process)
 
 
@@ -183,7 +184,7 @@ class LoopCost:
                            self._vout.ctypes.data)
         self._calls = self._loaded = None
         self._writes = self.writes(plant.binding.writes)
-        self._ranges, self._gemv, self._coef = ranges(), numpy_gemv(), np.zeros(COEFFICIENTS)
+        self._ranges, self._gemv, self._coef = _RANGES, numpy_gemv(), np.zeros(COEFFICIENTS)
 
     @staticmethod
     def writes(writes):

@@ -21,11 +21,11 @@ factor orients the plant so that a positive pilot output gives a positive attitu
 
 from __future__ import annotations
 
-import ctypes
 import os
 import shutil
 import tempfile
 import zipfile
+from dataclasses import dataclass, field
 
 import fmpy
 from fmpy.fmi1 import FMICallException
@@ -33,17 +33,45 @@ from fmpy.fmi1 import FMICallException
 from cosim.binding import Binding
 from cosim.errors import CosimError
 from cosim.fmufile import check_archive, inspect, read_description
+from cosim.fmuinstance import instantiate
 from cosim.fmulog import FMULog
 from cosim.operating import OperatingPoint
-from cosim.plantspec import PlantSpec
 from cosim.protocol import FMUError
 from cosim.validation import check as validate
 from cosim.variables import accessor
 
-# FMUError, check_archive, inspect and PlantSpec are also offered here; their homes are
-# cosim.protocol, cosim.fmufile (so are the archive limits, MAX_MEMBER_BYTES and the like)
-# and cosim.plantspec
+# FMUError, check_archive and inspect are also offered here; their homes are cosim.protocol
+# and cosim.fmufile (so are the archive limits, MAX_MEMBER_BYTES and the like)
 __all__ = ["Plant", "PlantSpec", "inspect", "check_archive", "FMUError"]
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """Everything needed to open a plant again, e.g. in a worker process (picklable, hashable).
+
+    ``holds`` and ``params`` are sorted ``(name, value)`` pairs, a value a number or a tuple
+    (an array); ``drives`` are ``(name, times, values)`` with tuples of floats (s, FMU units);
+    ``log_file`` collects the FMU's messages (``fmu.log``).
+    """
+
+    path: str
+    input: str | None = None
+    output: str | None = None
+    sign: float = 1.0
+    holds: tuple = ()
+    params: tuple = ()
+    scratch_dir: str | None = field(default=None, compare=False)
+    drives: tuple = ()
+    lenient: bool = False
+    output_unit_ok: bool = False
+    log_file: str | None = field(default=None, compare=False)
+    increments: str | None = None
+
+    def open(self):
+        return Plant(self.path, self.input, self.output, sign=self.sign, holds=dict(self.holds),
+                     params=dict(self.params), scratch_dir=self.scratch_dir, drives=self.drives,
+                     lenient=self.lenient, output_unit_ok=self.output_unit_ok, log_file=self.log_file,
+                     increments=self.increments)
 
 
 class Plant:
@@ -185,33 +213,8 @@ class Plant:
 
     def _instantiate(self):
         """Instantiate with a logger that keeps the FMU's messages (the last few, for error
-        messages) instead of printing them on stdout."""
-        def keep(status, message):
-            label = ["ok", "warning", "discard", "error", "fatal", "pending"][status] if 0 <= status <= 5 else str(status)
-            self._log.add(f"[{label}] {message}")
-
-        if self.fmi_major == 2:
-            from fmpy import calloc, free
-            from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                                   fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-            from fmpy.logging import addLoggerProxy
-
-            def logger(component, instance, status, category, message):
-                keep(status, (message or b"").decode("utf-8", "replace"))
-
-            cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(logger)
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            # the FMI 2 logger is variadic in C: fmpy's proxy formats the message first
-            addLoggerProxy(ctypes.byref(cb))
-            self._callbacks = cb  # kept alive as long as the instance
-            self._fmu.instantiate(callbacks=cb)
-        else:
-            def log_message(env, status, category, message):
-                keep(status, (message or b"").decode("utf-8", "replace"))
-
-            self._fmu.instantiate(logMessage=log_message)
+        messages) instead of printing them on stdout (:func:`cosim.fmuinstance.instantiate`)."""
+        self._callbacks = instantiate(self._fmu, self.fmi_major, self._log)  # alive as long as the instance
 
     def last_message(self):
         """The FMU's last log message that is not 'ok', or an empty string."""
@@ -290,10 +293,8 @@ class Plant:
 
         After an Error the instance is freed and a new one made; after a Fatal (when FMI allows
         no further call at all) the FMU is extracted and loaded afresh, so that a run never
-        depends on what an earlier run met. ``refused``: fmi2Reset was called and failed
-        already (in a compiled start, :meth:`start_steps`): a fresh instance, as after a failed
-        reset here.
-        """
+        depends on what an earlier run met. ``refused``: fmi2Reset failed in a compiled start
+        (:meth:`start_steps`): a fresh instance, as after a failed reset here."""
         try:
             if self._fatal:
                 self.close()
@@ -323,11 +324,10 @@ class Plant:
             return False
 
     def start_steps(self):
-        """What a compiled loop may do itself of :meth:`reset` for the next run, the same calls:
-        ``"reset"`` (fmi2Reset, then the initialisation), ``"initialise"`` (a fresh instance:
-        the initialisation only), or ``""``: :meth:`reset` must run (FMI 3, writes other than
-        Real parameters and holds, drives, an operating point, a reload or a new instance after
-        a failure)."""
+        """What a compiled loop may do of :meth:`reset` itself, the same calls: ``"reset"``
+        (fmi2Reset, then the initialisation), ``"initialise"`` (a fresh instance), or ``""``:
+        :meth:`reset` must (FMI 3, writes but Real parameters and holds, drives, an operating
+        point, a reload or a new instance after a failure)."""
         if not self._simple_start or self._broken or self._fatal:
             return ""
         return "reset" if self._initialised else "initialise"
@@ -337,8 +337,7 @@ class Plant:
         self._initialised = True
 
     def start_failed(self, exc):
-        """The FMUError of an initialisation whose FMI call failed (fmpy's FMICallException
-        ``exc``, here or in a compiled start), the plant marked failed."""
+        """The FMUError of a failed initialisation call (fmpy's FMICallException), the plant marked."""
         self.mark_failed(exc.status)
         return FMUError(f"{self.path}: initialisation failed: {exc}{self.fmu_said()}")
 

@@ -116,13 +116,22 @@ def test_preload_readies_the_very_loop_a_plant_runs(which, request):
         "from cosim.reference import builtin\n"
         "with Plant(sys.argv[1]) as plant:\n"
         "    kind = compiled.loop_kind(plant)\n"
-        "    assert not compiled._loop.signatures\n"
+        "    assert not compiled.lockstep.signatures\n"
         "    compiled.preload(*kind)\n"
-        "    ready = list(compiled._loop.signatures)\n"
+        "    ready = list(compiled.lockstep.signatures)\n"
         "    master.simulate(plant, builtin(), 0.2, 0.35, 0.5, engine='compiled')\n"
-        "    print(kind[0], len(ready), ready == list(compiled._loop.signatures))\n"
+        "    if kind[0] == 2:  # and a fit's run (cosim.compiled_run.fly_cost)\n"
+        "        from cosim import compiled_run\n"
+        "        fused = list(compiled_run.fly_cost.signatures)\n"
+        "        course = master.Course.of(builtin(), 0.01)\n"
+        "        cost = master.TrackingCost(master.cost_weights(course.time_s), course.reference_rad)\n"
+        "        master.Flight(plant, course, 'compiled').cost(cost, 0.2, 0.35, 0.5, 0.15, 0.1, 0.01)\n"
+        "        assert len(fused) == 1 and list(compiled_run.fly_cost.signatures) == fused\n"
+        "    print(kind[0], len(ready), ready == list(compiled.lockstep.signatures))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code, str(request.getfixturevalue(which))], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.split() == [("2" if which == "pitch_fmu" else "3"), "1", "True"]
+    # an FMI 2 plant's loop twice: with the FMU's functions as ctypes objects (a flight) and as
+    # addresses (a fit's runs, cosim.compiled_run)
+    assert proc.stdout.split() == (["2", "2", "True"] if which == "pitch_fmu" else ["3", "1", "True"])
