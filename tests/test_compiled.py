@@ -132,6 +132,8 @@ def test_preload_readies_the_very_loop_a_plant_runs(which, request):
     proc = subprocess.run([sys.executable, "-c", code, str(request.getfixturevalue(which))], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    # an FMI 2 plant's loop twice: with the FMU's functions as ctypes objects (a flight) and as
-    # addresses (a fit's runs, cosim.compiled_run)
-    assert proc.stdout.split() == (["2", "2", "True"] if which == "pitch_fmu" else ["3", "1", "True"])
+    # an FMI 2 plant's loop is also compiled into a fit's run (cosim.compiled_run.fly_cost) with
+    # the FMU's functions as addresses: a second signature when that is compiled, none when loaded
+    major, ready, same = proc.stdout.split()
+    assert major == ("2" if which == "pitch_fmu" else "3") and same == "True"
+    assert ready in (("1", "2") if which == "pitch_fmu" else ("1",))
