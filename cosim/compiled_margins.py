@@ -19,7 +19,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["margin_scan"]
+__all__ = ["margin_scan", "row_margins"]
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -80,3 +80,62 @@ def margin_scan(raw_angle_rad, log_magnitude):
     falls, crossings = np.empty(max(n - 1, 0), np.int64), np.empty(max(n - 1, 0), np.int64)
     nf, nc = _scan(raw, lm, phase, k, falls, crossings)
     return phase, k, falls[:nf].tolist(), crossings[:nc].tolist()
+
+
+
+@numba.njit(cache=True, nogil=True)
+def _rows(raw, lm, deg_per_rad, ln10, pm_out, gm_out):
+    m, n = raw.shape
+    phase, k = np.empty(n), np.empty(n)
+    falls, crossings = np.empty(n, np.int64), np.empty(n, np.int64)
+    for r in range(m):
+        nf, nc = _scan(raw[r], lm[r], phase, k, falls, crossings)
+        lr = lm[r]
+        best = np.inf
+        for j in range(nf):
+            i = falls[j]
+            f = lr[i] / (lr[i] - lr[i + 1])
+            ph = phase[i] + f * (phase[i + 1] - phase[i])
+            pm = (ph * deg_per_rad + 360.0) % 360.0 - 180.0
+            if pm == -180.0:
+                pm = 180.0
+            # numpy.minimum: a NaN wins
+            if not (best <= pm):
+                best = pm if (pm < best or pm != pm) else best
+        pm_out[r] = best
+        best = np.inf
+        for j in range(nc):
+            i = crossings[j]
+            k0, k1 = k[i], k[i + 1]
+            top = k0 if (k0 != k0 or k0 >= k1) else k1  # numpy.maximum: a NaN wins
+            target = top * 2.0 * _PI - _PI
+            g = (target - phase[i]) / (phase[i + 1] - phase[i])
+            mag = lr[i] + g * (lr[i + 1] - lr[i])
+            gm = -20.0 * mag / ln10 if mag < 0.0 else np.inf
+            if not (best <= gm):
+                best = gm if (gm < best or gm != gm) else best
+        gm_out[r] = best
+
+
+def row_margins(raw_angle_rad, log_magnitude, deg_per_rad):
+    """The phase and gain margins (deg, dB) of each row of 2-D arrays of one loop a row, as
+    :func:`cosim.margins.pilot_margins_batch` forms them with numpy (the crossings of
+    :func:`margin_scan`, each interpolated linearly, the smallest per row, ``inf`` where a row has
+    none), the same operations in the same order, so the same numbers.
+
+    Parameters
+    ----------
+    raw_angle_rad, log_magnitude : numpy.ndarray
+        ``arctan2(imag L, real L)`` and ``ln |L|``, shape (rows, frequencies), two or more frequencies.
+    deg_per_rad : float
+        :data:`cosim.units.DEG_PER_RAD`.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+    """
+    raw = np.ascontiguousarray(raw_angle_rad, dtype=np.float64)
+    lm = np.ascontiguousarray(log_magnitude, dtype=np.float64)
+    pm, gm = np.empty(raw.shape[0]), np.empty(raw.shape[0])
+    _rows(raw, lm, float(deg_per_rad), math.log(10.0), pm, gm)
+    return pm, gm
