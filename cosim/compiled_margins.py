@@ -19,10 +19,11 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["margin_scan", "row_margins"]
+__all__ = ["margin_scan", "loop_crossovers", "row_margins"]
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
+_LN10 = math.log(10.0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -83,6 +84,53 @@ def margin_scan(raw_angle_rad, log_magnitude):
 
 
 
+
+@numba.njit(cache=True, nogil=True)
+def _one(raw, lm, deg_per_rad, ln10):
+    n = raw.shape[0]
+    phase, k = np.empty(n), np.empty(n)
+    falls, crossings = np.empty(n, np.int64), np.empty(n, np.int64)
+    nf, nc = _scan(raw, lm, phase, k, falls, crossings)
+    best, i_pm, f_pm = np.inf, -1, 0.0
+    for j in range(nf):
+        i = falls[j]
+        f = lm[i] / (lm[i] - lm[i + 1])
+        ph = phase[i] + f * (phase[i + 1] - phase[i])
+        pm = (ph * deg_per_rad + 180.0 + 180.0) % 360.0 - 180.0
+        if pm == -180.0:
+            pm = 180.0
+        if pm < best:
+            best, i_pm, f_pm = pm, i, f
+    gm_best, i_gm, f_gm = np.inf, -1, 0.0
+    for j in range(nc):
+        i = crossings[j]
+        top = k[i + 1] if k[i + 1] > k[i] else k[i]  # Python's max(k[i], k[i + 1])
+        target = top * 2.0 * _PI - _PI
+        f = (target - phase[i]) / (phase[i + 1] - phase[i])
+        mag = lm[i] + f * (lm[i + 1] - lm[i])
+        if mag < 0.0:
+            gm = -20.0 * mag / ln10
+            if gm < gm_best:
+                gm_best, i_gm, f_gm = gm, i, f
+    return best, i_pm, f_pm, gm_best, i_gm, f_gm
+
+
+def loop_crossovers(raw_angle_rad, log_magnitude, deg_per_rad):
+    """The smallest phase and gain margins of one loop on a grid, as :func:`cosim.margins.loop_margins`
+    takes them in Python (the crossings of :func:`margin_scan`, each interpolated linearly, the
+    first of the smallest), the same operations in the same order; the crossover frequencies
+    are left to the caller (``math.exp``, whose last bit is the C library's).
+
+    Returns
+    -------
+    tuple
+        ``(phase_margin_deg, i, f, gain_margin_dB, j, g)``: a margin (``inf`` when none), the
+        grid interval ``i`` (-1 when none) where it is taken and the fraction ``f`` into it.
+    """
+    return _one(np.ascontiguousarray(raw_angle_rad, dtype=np.float64),
+                np.ascontiguousarray(log_magnitude, dtype=np.float64), float(deg_per_rad), _LN10)
+
+
 @numba.njit(cache=True, nogil=True)
 def _rows(raw, lm, deg_per_rad, ln10, pm_out, gm_out):
     m, n = raw.shape
@@ -137,5 +185,5 @@ def row_margins(raw_angle_rad, log_magnitude, deg_per_rad):
     raw = np.ascontiguousarray(raw_angle_rad, dtype=np.float64)
     lm = np.ascontiguousarray(log_magnitude, dtype=np.float64)
     pm, gm = np.empty(raw.shape[0]), np.empty(raw.shape[0])
-    _rows(raw, lm, float(deg_per_rad), math.log(10.0), pm, gm)
+    _rows(raw, lm, float(deg_per_rad), _LN10, pm, gm)
     return pm, gm

@@ -65,6 +65,7 @@ Example
 from __future__ import annotations
 
 import math
+import struct
 import sys
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -95,6 +96,17 @@ QUALITIES = ("adequate", "marginal", "unstable")
 #: The grid of the margins on plant data (rad/s): log-spaced, 0.05-60 rad/s, fine enough that
 #: the interpolated crossover is within 0.01 deg of the exact one.
 MARGIN_OMEGA = np.logspace(math.log10(0.05), math.log10(60.0), 1200)
+
+
+_PAIR = struct.Struct("2d")
+_PILOT = struct.Struct("5d")
+
+
+def _keep(cache, key, value, size=8):
+    if len(cache) >= size:
+        cache.clear()
+    cache[key] = value
+    return value
 
 
 @dataclass(frozen=True)
@@ -169,6 +181,22 @@ class PlantResponse:
         if key not in cache:
             cache[key] = (np.exp(-tau_s * self.s), 1 + TN_s * self.s)
         return cache[key]
+
+    def pilot_gain_lead_lag(self, Kp, TL_s, TI_s):
+        """``(Kp (1 + TL s), 1 + TI s)`` on the grid, as :func:`pilot_margins`' formula forms them,
+        kept for the last few values of each (the same arrays, so the same bits): SLSQP's
+        forward differences move one parameter at a time."""
+        leads, gains, lags = self.__dict__.setdefault("_lead_lag", ({}, {}, {}))
+        kt = _PAIR.pack(Kp, TL_s)
+        gain = gains.get(kt)
+        if gain is None:
+            lead = leads.get(kt[8:])
+            if lead is None:
+                lead = _keep(leads, kt[8:], 1 + TL_s * self.s)
+            gain = _keep(gains, kt, Kp * lead)
+        ti = _PAIR.pack(TI_s, 0.0)
+        den = lags.get(ti)
+        return gain, (_keep(lags, ti, 1 + TI_s * self.s) if den is None else den)
 
     def plant_polynomials(self):
         """``(den (1 + T_act s), sign, num)`` of the plant data as float arrays (highest power
@@ -264,17 +292,24 @@ def _margins(lw, L):
     lm = np.log(np.abs(L))
     raw = np.arctan2(L.imag, L.real)  # numpy.angle's own formula
     if "numba" in sys.modules and lm.size > 1:
-        # the unwrap and the crossings' scans in one compiled pass, the same bits; only where
-        # numba is loaded already (a fit's process), not imported for one margin
-        from cosim.compiled_margins import margin_scan
+        # the unwrap, the crossings and their margins in one compiled pass, the same bits; only
+        # where numba is loaded already (a fit's process), not imported for one margin
+        from cosim.compiled_margins import loop_crossovers
 
-        phase, k, falls, crossings = margin_scan(raw, lm)
-    else:
-        phase = unwrap_phase(raw)
-        falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()
-        # phase crossovers: angle + pi through a multiple of 2 pi
-        k = np.floor((phase + math.pi) / (2.0 * math.pi))
-        crossings = np.flatnonzero(k[:-1] != k[1:]).tolist()
+        pm, i, f, gm, j, g = loop_crossovers(raw, lm, DEG_PER_RAD)
+        out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
+               "phase_crossover_rad_s": math.nan}
+        for name, wname, v, at, frac in (("phase_margin_deg", "crossover_rad_s", pm, i, f),
+                                         ("gain_margin_dB", "phase_crossover_rad_s", gm, j, g)):
+            if at >= 0:
+                w0 = float(lw[at])
+                out[name], out[wname] = v, math.exp(w0 + frac * (float(lw[at + 1]) - w0))
+        return out
+    phase = unwrap_phase(raw)
+    falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()
+    # phase crossovers: angle + pi through a multiple of 2 pi
+    k = np.floor((phase + math.pi) / (2.0 * math.pi))
+    crossings = np.flatnonzero(k[:-1] != k[1:]).tolist()
     out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
            "phase_crossover_rad_s": math.nan}
     # the few crossings in Python floats (the same IEEE operations as on numpy's scalars, and
@@ -319,12 +354,13 @@ def pilot_margins(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
     from the plant's memo: the same values, bit for bit, as computing them afresh.
     """
     memo = plant_response.memo()
-    key = np.array([Kp, TL_s, TI_s, tau_s, TN_s], dtype=float).tobytes()
+    key = _PILOT.pack(Kp, TL_s, TI_s, tau_s, TN_s)  # the float64 bytes of the five
     hit = memo.get(key)
     if hit is None:
         delay, lag = plant_response.pilot_fixed_factors(tau_s, TN_s)
-        s = plant_response.s
-        L = Kp * (1 + TL_s * s) / (1 + TI_s * s) * delay / lag * plant_response.response
+        # Kp * (1 + TL_s * s) / (1 + TI_s * s) * delay / lag * response, left to right
+        gain, lead_lag = plant_response.pilot_gain_lead_lag(Kp, TL_s, TI_s)
+        L = gain / lead_lag * delay / lag * plant_response.response
         hit = _margins(plant_response.log_omega, L)
         if len(memo) >= MEMO_SIZE:
             memo.clear()
