@@ -167,7 +167,7 @@ def _rows(raw, lm, deg_per_rad, ln10, pm_out, gm_out):
 
 def row_margins(raw_angle_rad, log_magnitude, deg_per_rad):
     """The phase and gain margins (deg, dB) of each row of 2-D arrays of one loop a row, as
-    :func:`cosim.margins.pilot_margins_batch` forms them with numpy (the crossings of
+    :func:`cosim.margins_screen.pilot_margins_batch` forms them with numpy (the crossings of
     :func:`margin_scan`, each interpolated linearly, the smallest per row, ``inf`` where a row has
     none), the same operations in the same order, so the same numbers.
 

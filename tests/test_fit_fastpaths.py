@@ -380,3 +380,65 @@ def test_margin_scan_is_numpys_unwrap_and_crossings():
         assert phase.tobytes() == want.tobytes() and k.tobytes() == want_k.tobytes()
         assert falls == np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()
         assert crossings == np.flatnonzero(want_k[:-1] != want_k[1:]).tolist()
+
+
+def _without_numba(tmp_path, code, **arrays):
+    """Run ``code`` in a fresh interpreter that has not imported numba (the numpy routes of
+    cosim.margins), the arrays saved for it as ``data``; returns what it saved as ``out``."""
+    import subprocess
+
+    from tests.conftest import ROOT
+
+    np.savez(tmp_path / "in.npz", **arrays)
+    script = ("import sys, numpy as np\nimport cosim.margins, cosim.margins_screen\ndata = np.load(sys.argv[1])\n"
+              + code + "\nassert 'numba' not in sys.modules\nnp.savez(sys.argv[2], **out)\n")
+    env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
+    subprocess.run([sys.executable, "-c", script, str(tmp_path / "in.npz"), str(tmp_path / "out.npz")],
+                   check=True, env=env, cwd=ROOT)
+    return np.load(tmp_path / "out.npz")
+
+
+def test_compiled_loop_margins_are_the_numpy_routes(tmp_path):
+    import numba  # noqa: F401 - cosim.margins takes the compiled route only where numba is loaded
+
+    from cosim.margins import loop_margins
+
+    rng = np.random.default_rng(11)
+    w = np.logspace(-1.3, 1.8, 300)
+    loops = []
+    for i in range(400):
+        # log magnitude and phase as random walks through 0 and through odd multiples of pi
+        lm = np.cumsum(rng.normal(0, 0.3, w.size)) + rng.uniform(-2, 2)
+        ph = np.cumsum(rng.normal(-0.05, 0.4, w.size))
+        if i % 4 == 0:
+            lm[rng.integers(0, w.size, 5)] = 0.0
+        loops.append(np.exp(lm + 1j * ph))
+    pr = PlantResponse.from_record({"num": [4.0], "den": [1.0, 0.5, -0.2], "actuator_tau_s": 0.05, "sign": -1})
+    for kp, tl, ti in rng.uniform([0.02, 0.05, 0.05], [2.0, 1.5, 1.5], (200, 3)):
+        delay, lag = pr.pilot_fixed_factors(0.15, 0.1)
+        loops.append(kp * (1 + tl * pr.s) / (1 + ti * pr.s) * delay / lag * pr.response)
+    grids = [w] * 400 + [pr.omega_rad_s] * 200
+    got = np.array([[loop_margins(g, L)[k] for k in ("phase_margin_deg", "crossover_rad_s", "gain_margin_dB",
+                                                      "phase_crossover_rad_s")] for g, L in zip(grids, loops)])
+    assert np.isfinite(got[:, 0]).sum() > 300 and np.isfinite(got[:, 2]).sum() > 300
+    want = _without_numba(tmp_path, "keys = ('phase_margin_deg', 'crossover_rad_s', 'gain_margin_dB', "
+                          "'phase_crossover_rad_s')\nout = {'m': np.array([[cosim.margins.loop_margins(w, L)[k] for k "
+                          "in keys] for w, L in zip(data['w'][:400], data['a'])] + [[cosim.margins.loop_margins(data['wp'], L)[k] "
+                          "for k in keys] for L in data['b']])}", w=np.array([w] * 400), a=np.array(loops[:400]),
+                          wp=pr.omega_rad_s, b=np.array(loops[400:]))["m"]
+    assert got.tobytes() == want.tobytes()
+
+
+def test_screen_margins_compiled_are_the_numpy_route(tmp_path):
+    import numba  # noqa: F401
+
+    from cosim.margins_screen import pilot_margins_batch
+
+    rec = {"num": [4.0], "den": [1.0, 0.5, -0.2], "actuator_tau_s": 0.05, "sign": -1}
+    X = np.random.default_rng(12).uniform([0.02, 0.05, 0.05], [2.0, 1.5, 1.5], (500, 3))
+    got = np.array([pilot_margins_batch(PlantResponse.from_record(rec), X, 0.15, 0.1, stride=st) for st in (1, 4)])
+    assert np.isfinite(got[:, 0]).sum() > 600 and np.isfinite(got[:, 1]).sum() > 600
+    want = _without_numba(tmp_path, f"rec = {rec!r}\nout = {{'m': np.array([cosim.margins_screen.pilot_margins_batch("
+                          "cosim.margins.PlantResponse.from_record(rec), data['x'], 0.15, 0.1, stride=st) "
+                          "for st in (1, 4)])}", x=X)["m"]
+    assert got.tobytes() == want.tobytes()

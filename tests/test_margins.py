@@ -263,7 +263,8 @@ def test_a_measured_response_constrains_the_margins_only():
 def test_batch_margins_are_the_scalar_ones_and_the_screen_is_close():
     import itertools
 
-    from cosim.margins import pilot_margins, pilot_margins_batch
+    from cosim.margins import pilot_margins
+    from cosim.margins_screen import pilot_margins_batch
 
     pr = PlantResponse.from_record(_record("roll"))
     X = np.array(list(itertools.product(np.linspace(0.1, 0.3, 3), np.linspace(0.1, 0.6, 3), np.linspace(0.1, 1.2, 3))))
@@ -276,6 +277,29 @@ def test_batch_margins_are_the_scalar_ones_and_the_screen_is_close():
             # the coarse grid (every 4th frequency) errs most at fast crossovers, where the phase turns
             # quickly: about 1 deg at a -147 deg pilot here, well inside the screen's 5 deg guard
             assert (math.isnan(a4) and math.isnan(b)) or a4 == pytest.approx(b, abs=2.0)
+
+
+def test_screen_rows_batched_apart_are_the_rows_batched_together():
+    from cosim.margins_screen import pilot_margins_batch
+
+    rng = np.random.default_rng(5)
+    X = rng.uniform([0.05, 0.1, 0.1], [0.4, 1.0, 1.5], (96, 3))
+    X[70:] = X[rng.integers(0, 70, 26)]  # pilots asked for twice, in one call and across calls
+    for stride in (1, 4):
+        whole = pilot_margins_batch(PlantResponse.from_record(_record("roll")), X, 0.15, 0.1, stride=stride)
+        pr = PlantResponse.from_record(_record("roll"))
+        cuts = np.sort(rng.choice(np.arange(1, 96), 9, replace=False)).tolist()
+        parts = [pilot_margins_batch(pr, X[a:b], 0.15, 0.1, stride=stride) for a, b in zip([0] + cuts, cuts + [96])]
+        for j in range(2):
+            assert np.concatenate([p[j] for p in parts]).tobytes() == whole[j].tobytes()
+        # one row at a time, the rows in reverse: every row computed alone
+        alone = [pilot_margins_batch(PlantResponse.from_record(_record("roll")), x, 0.15, 0.1, stride=stride)
+                 for x in X[::-1]]
+        for j in range(2):
+            assert np.array([a[j][0] for a in alone[::-1]]).tobytes() == whole[j].tobytes()
+        again = pilot_margins_batch(pr, X[::-1], 0.15, 0.1, stride=stride)  # all from the memo
+        assert again[0].tobytes() == whole[0][::-1].tobytes() and again[1].tobytes() == whole[1][::-1].tobytes()
+        assert np.isfinite(whole[0]).sum() > 50
 
 
 def test_a_box_no_pilot_of_which_keeps_the_margins_is_not_searched():

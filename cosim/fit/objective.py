@@ -54,7 +54,7 @@ STABILITY_CAP = 100.0
 SCREEN_POINTS = 4
 SCREEN_SLACK = -5.0
 #: The screen's margins use every 4th frequency of the margin grid (300 of 1200), 4.5 times
-#: cheaper (64 pilots at once, :func:`cosim.margins.pilot_margins_batch`): measured within 0.07
+#: cheaper (64 pilots at once, :func:`cosim.margins_screen.pilot_margins_batch`): measured within 0.07
 #: deg and dB of the full grid's over 125 pilots on each study plant, about 1 deg for a pilot
 #: with a crossover fast enough to be 150 deg unstable; inside the 5 deg guard either way.
 SCREEN_STRIDE = 4
@@ -152,7 +152,7 @@ class MarginConstraints:
         """The largest margin slack (deg, dB) on a :data:`SCREEN_POINTS` ^ 3 grid over ``box``
         ([[low, high]] of Kp, TL, TI), corners included, on the coarser frequency grid of
         :data:`SCREEN_STRIDE`: no simulation needed."""
-        from cosim.margins import pilot_margins_batch
+        from cosim.margins_screen import pilot_margins_batch
 
         axes = [np.linspace(lo, hi, SCREEN_POINTS) for lo, hi in box]
         grid = np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
