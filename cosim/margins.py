@@ -86,7 +86,7 @@ from cosim.units import DEG_PER_RAD
 
 # the closed-loop poles (cosim.pilot_poles) are imported here for the loop quality and so that
 # callers find them beside the margins; they are documented in their own module
-__all__ = ["PlantResponse", "loop_margins", "pilot_margins", "loop_quality", "unwrap_phase",
+__all__ = ["PlantResponse", "loop_margins", "pilot_margins", "loop_quality", "unwrap_phase", "compiled",
            "ADEQUATE_PHASE_MARGIN_DEG", "ADEQUATE_GAIN_MARGIN_DB", "MARGIN_OMEGA", "QUALITIES", "MEMO_SIZE"]
 
 #: Thresholds of ``adequate`` (see the module docstring for the sources).
@@ -198,6 +198,10 @@ class PlantResponse:
         den = lags.get(ti)
         return gain, (_keep(lags, ti, 1 + TI_s * self.s) if den is None else den)
 
+    def pilot_margins(self, Kp, TL_s, TI_s, tau_s, TN_s):
+        """:func:`pilot_margins` of the pilot on this plant."""
+        return pilot_margins(self, Kp, TL_s, TI_s, tau_s, TN_s)
+
     def plant_polynomials(self):
         """``(den (1 + T_act s), sign, num)`` of the plant data as float arrays (highest power
         first), or None when measured: the pilot-independent parts of
@@ -286,6 +290,19 @@ def loop_margins(omega_rad_s, L):
     return _margins(np.log(w), np.asarray(L, dtype=complex))
 
 
+_COMPILED = {}
+
+
+def compiled(name):
+    """A function of :mod:`cosim.compiled_margins` (which imports numba), imported on first use."""
+    f = _COMPILED.get(name)
+    if f is None:
+        import cosim.compiled_margins
+
+        f = _COMPILED[name] = getattr(cosim.compiled_margins, name)
+    return f
+
+
 def _margins(lw, L):
     """:func:`loop_margins` with ``ln omega`` given (one loop: a scan over its few crossings is
     cheaper than :func:`cosim.margins_grid.margins_of_rows`' array bookkeeping, and gives the same numbers)."""
@@ -294,16 +311,15 @@ def _margins(lw, L):
     if "numba" in sys.modules and lm.size > 1:
         # the unwrap, the crossings and their margins in one compiled pass, the same bits; only
         # where numba is loaded already (a fit's process), not imported for one margin
-        from cosim.compiled_margins import loop_crossovers
-
-        pm, i, f, gm, j, g = loop_crossovers(raw, lm, DEG_PER_RAD)
-        out = {"phase_margin_deg": math.nan, "crossover_rad_s": math.nan, "gain_margin_dB": math.nan,
-               "phase_crossover_rad_s": math.nan}
-        for name, wname, v, at, frac in (("phase_margin_deg", "crossover_rad_s", pm, i, f),
-                                         ("gain_margin_dB", "phase_crossover_rad_s", gm, j, g)):
-            if at >= 0:
-                w0 = float(lw[at])
-                out[name], out[wname] = v, math.exp(w0 + frac * (float(lw[at + 1]) - w0))
+        pm, i, f, gm, j, g = compiled("loop_crossovers")(raw, lm, DEG_PER_RAD)
+        nan = math.nan
+        out = {"phase_margin_deg": nan, "crossover_rad_s": nan, "gain_margin_dB": nan, "phase_crossover_rad_s": nan}
+        if i >= 0:
+            w0 = float(lw[i])
+            out["phase_margin_deg"], out["crossover_rad_s"] = pm, math.exp(w0 + f * (float(lw[i + 1]) - w0))
+        if j >= 0:
+            w0 = float(lw[j])
+            out["gain_margin_dB"], out["phase_crossover_rad_s"] = gm, math.exp(w0 + g * (float(lw[j + 1]) - w0))
         return out
     phase = unwrap_phase(raw)
     falls = np.flatnonzero((lm[:-1] >= 0.0) & (lm[1:] < 0.0)).tolist()

@@ -22,7 +22,7 @@ import sys
 
 import numpy as np
 
-from cosim.margins import MEMO_SIZE, unwrap_phase
+from cosim.margins import MEMO_SIZE, compiled, unwrap_phase
 from cosim.units import DEG_PER_RAD
 
 __all__ = ["pilot_margins_batch"]
@@ -82,10 +82,8 @@ def _batch_rows(x, s, common):
     lm = np.log(np.abs(L))
     raw = np.arctan2(L.imag, L.real)
     if "numba" in sys.modules and L.shape[1] > 1:
-        from cosim.compiled_margins import row_margins
-
         # the crossings and their margins in one compiled pass, the same numbers
-        pm_min, gm_min = row_margins(raw, lm, DEG_PER_RAD)
+        pm_min, gm_min = compiled("row_margins")(raw, lm, DEG_PER_RAD)
     else:
         pm_min, gm_min = _crossing_margins(lm, unwrap_phase(raw))
     return np.where(np.isinf(pm_min), np.nan, pm_min).tolist(), np.where(np.isinf(gm_min), np.nan, gm_min).tolist()

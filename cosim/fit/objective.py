@@ -118,9 +118,7 @@ class MarginConstraints:
     def margin_values(self, x, pilot, aim=0.0):
         """The margins' slacks at ``x`` = (Kp, TL, TI) (deg, dB), each >= 0 when met, with each
         bound raised by ``aim``, and the margins themselves (:func:`cosim.margins.pilot_margins`)."""
-        from cosim.margins import pilot_margins
-
-        m = pilot_margins(self.plant, x[0], x[1], x[2], pilot.tau_s, pilot.TN_s)
+        m = self.plant.pilot_margins(x[0], x[1], x[2], pilot.tau_s, pilot.TN_s)
         out = []
         if self.min_phase_margin_deg is not None:
             pm = m["phase_margin_deg"]
