@@ -87,31 +87,44 @@ def margin_scan(raw_angle_rad, log_magnitude):
 
 @numba.njit(cache=True, nogil=True)
 def _one(raw, lm, deg_per_rad, ln10):
-    n = raw.shape[0]
-    phase, k = np.empty(n), np.empty(n)
-    falls, crossings = np.empty(n, np.int64), np.empty(n, np.int64)
-    nf, nc = _scan(raw, lm, phase, k, falls, crossings)
+    # _scan and the crossings' margins in one pass: each interval (i - 1, i) as soon as the
+    # phase and floor at i are known, the same operations on the same numbers; the phase and
+    # the gain margins are chosen apart, so taking their crossings interleaved chooses the same
+    total = 0.0
+    jumped = False
+    p0 = raw[0]
+    k0 = np.floor((p0 + _PI) / _TWO_PI)
     best, i_pm, f_pm = np.inf, -1, 0.0
-    for j in range(nf):
-        i = falls[j]
-        f = lm[i] / (lm[i] - lm[i + 1])
-        ph = phase[i] + f * (phase[i + 1] - phase[i])
-        pm = (ph * deg_per_rad + 180.0 + 180.0) % 360.0 - 180.0
-        if pm == -180.0:
-            pm = 180.0
-        if pm < best:
-            best, i_pm, f_pm = pm, i, f
     gm_best, i_gm, f_gm = np.inf, -1, 0.0
-    for j in range(nc):
-        i = crossings[j]
-        top = k[i + 1] if k[i + 1] > k[i] else k[i]  # Python's max(k[i], k[i + 1])
-        target = top * 2.0 * _PI - _PI
-        f = (target - phase[i]) / (phase[i + 1] - phase[i])
-        mag = lm[i] + f * (lm[i + 1] - lm[i])
-        if mag < 0.0:
-            gm = -20.0 * mag / ln10
-            if gm < gm_best:
-                gm_best, i_gm, f_gm = gm, i, f
+    for i in range(1, raw.shape[0]):
+        d = raw[i] - raw[i - 1]
+        if not (abs(d) < _PI):
+            ddmod = (d - -_PI) % _TWO_PI + -_PI
+            if ddmod == -_PI and d > 0.0:
+                ddmod = _PI
+            total = ddmod - d if not jumped else total + (ddmod - d)
+            jumped = True
+        p1 = raw[i] + total
+        k1 = np.floor((p1 + _PI) / _TWO_PI)
+        l0, l1 = lm[i - 1], lm[i]
+        if l0 >= 0.0 and l1 < 0.0:
+            f = l0 / (l0 - l1)
+            ph = p0 + f * (p1 - p0)
+            pm = (ph * deg_per_rad + 180.0 + 180.0) % 360.0 - 180.0
+            if pm == -180.0:
+                pm = 180.0
+            if pm < best:
+                best, i_pm, f_pm = pm, i - 1, f
+        if k0 != k1:
+            top = k1 if k1 > k0 else k0  # Python's max(k[i - 1], k[i])
+            target = top * 2.0 * _PI - _PI
+            f = (target - p0) / (p1 - p0)
+            mag = l0 + f * (l1 - l0)
+            if mag < 0.0:
+                gm = -20.0 * mag / ln10
+                if gm < gm_best:
+                    gm_best, i_gm, f_gm = gm, i - 1, f
+        p0, k0 = p1, k1
     return best, i_pm, f_pm, gm_best, i_gm, f_gm
 
 
