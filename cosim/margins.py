@@ -98,7 +98,7 @@ QUALITIES = ("adequate", "marginal", "unstable")
 MARGIN_OMEGA = np.logspace(math.log10(0.05), math.log10(60.0), 1200)
 
 
-_PAIR = struct.Struct("2d")
+_ONE, _PAIR = struct.Struct("d"), struct.Struct("2d")
 _PILOT = struct.Struct("5d")
 
 
@@ -194,7 +194,7 @@ class PlantResponse:
             if lead is None:
                 lead = _keep(leads, kt[8:], 1 + TL_s * self.s)
             gain = _keep(gains, kt, Kp * lead)
-        ti = _PAIR.pack(TI_s, 0.0)
+        ti = _ONE.pack(TI_s)
         den = lags.get(ti)
         return gain, (_keep(lags, ti, 1 + TI_s * self.s) if den is None else den)
 
@@ -366,8 +366,10 @@ def pilot_margins(plant_response, Kp, TL_s, TI_s, tau_s, TN_s):
     """:func:`loop_margins` of the pilot ``(Kp, TL, TI, tau, TN)`` times ``plant_response``.
 
     The loop is formed exactly as ``precision_pilot_response(w, ...) * P`` (the pilot's fixed
-    factors and ``ln omega`` computed once per plant), and a pilot asked for again is answered
-    from the plant's memo: the same values, bit for bit, as computing them afresh.
+    factors and ``ln omega`` computed once per plant, its gain-lead and lag factors kept for
+    the last few values, :meth:`PlantResponse.pilot_gain_lead_lag`), and a pilot asked for
+    again is answered from the plant's memo: the same values, bit for bit, as computing them
+    afresh (tests/test_fit_fastpaths.py holds the compiled crossings to the numpy route).
     """
     memo = plant_response.memo()
     key = _PILOT.pack(Kp, TL_s, TI_s, tau_s, TN_s)  # the float64 bytes of the five
