@@ -21,6 +21,7 @@ import numpy as np
 from cosim.axes import CONTROLS, STATE_UNITS, STATES  # noqa: F401 - re-exported by cosim.heli
 from cosim.errors import CosimError
 from cosim.heli.aircraft import Aircraft, load_aircraft, rotor_geometry, table
+from cosim.heli import shell_kernels
 from cosim.heli.airframe import Fuselage, Surface
 from cosim.heli.atmosphere import isa_density
 from cosim.heli.ops import ops
@@ -127,6 +128,24 @@ class Helicopter:
         self.fin = Surface(ac, "fin", "xy")
         self.engine = Engine(ac)
         self.omega_nominal = self.engine.omega_i
+        self._shell = self.shell_constants()
+
+    def shell_constants(self):
+        """The constants of :func:`cosim.heli.shell_kernels.after_rotor` (the same doubles as the
+        attributes the Python form reads): ``(constants in C_NAMES order, the fuselage's alpha
+        tables, its beta tables)``, rows of abscissae then ordinates."""
+        tr, tg, fu, mg, e = self.tail_rotor, self.tr_geom, self.fuselage, self.mr_geom, self.engine
+        v = [self.rho, mg.radius_m, self._mr_area, self._half_k, self._cs, self._ss, self.xh, self.zh,
+             self.gear_tr, tg.radius_m, self.xt, self.zt, self._tr_area, self.fin_blockage, *tr.per_rho(self.rho),
+             tg.flap_spring, tg.flap_inertia, tr.k3, tg.delta0, tg.delta2, tg.solidity, tr.k_profile,
+             1.0 if tr.vortex_ring else 0.0, fu.Sp, fu.Ss, fu.l, fu.xa, fu.za]
+        for s in (self.tailplane, self.fin):
+            v += [s.x, s.z, s.S, s.a, s.i0, s.clmax, s.d0, s.d1, s.d2]
+        v += [self.mass_kg, self.g, *self._Jl, *self._Ji, e.inertia, e.k3, e.tau, e.omega_i]
+        if len(v) != len(shell_kernels.C_NAMES) or (self.tailplane.plane, self.fin.plane) != ("xz", "xy"):
+            raise CosimError("the compiled flight model does not match Helicopter's constants")
+        return (np.array(v, dtype=float), np.array([fu.cd_a.x, fu.cd_a.y, fu.cm_a.y]),
+                np.array([fu.cd_b.x, fu.cd_b.y, fu.cy_b.y, fu.cl_b.y, fu.cn_b.y]))
 
     # ------------------------------------------------------------------ loads
     def _loads(self, x, ctrl):
@@ -137,11 +156,9 @@ class Helicopter:
             raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
         return self._loads_at(u, v, w, p, q, r, om, *_floats(ctrl, 4))
 
-    def _loads_at(self, u, v, w, p, q, r, om, t0, t1s, t1c, t0tr):
-        rho = self.rho
-        mg = self.mr_geom
-        R = mg.radius_m
-        OR = om * R
+    def _main_rotor_at(self, u, v, w, p, q, r, om, t0, t1s, t1c):
+        """The main rotor's hub-wind direction (cw, sw), mu and loads (MainRotor.loads)."""
+        OR = om * self.mr_geom.radius_m
         # ---- main rotor: body -> shaft -> hub-wind
         xh, zh = self.xh, self.zh
         uh, vh, wh = u + q * zh, v + r * xh - p * zh, w - q * xh
@@ -160,8 +177,16 @@ class Helicopter:
         phw, qhw = cw * ps + sw * qs, -sw * ps + cw * qs
         th1c_hw = t1c * cw - t1s * sw
         th1s_hw = t1s * cw + t1c * sw
-        cx, cy, ct, cq, b0, b1c, b1s, lam0 = self.main_rotor.loads(
-            mu, mu_z, phw / om, qhw / om, t0, th1s_hw, th1c_hw, om, rho)
+        return (cw, sw, mu) + self.main_rotor.loads(mu, mu_z, phw / om, qhw / om, t0, th1s_hw, th1c_hw, om,
+                                                    self.rho)
+
+    def _loads_at(self, u, v, w, p, q, r, om, t0, t1s, t1c, t0tr):
+        rho = self.rho
+        R = self.mr_geom.radius_m
+        OR = om * R
+        xh, zh = self.xh, self.zh
+        cs, ss = self._cs, self._ss
+        cw, sw, mu, cx, cy, ct, cq, b0, b1c, b1s, lam0 = self._main_rotor_at(u, v, w, p, q, r, om, t0, t1s, t1c)
         f0 = rho * self._mr_area * OR * OR
         Xw, Yw, Zw = f0 * cx, f0 * cy, -f0 * ct
         half_k = self._half_k
@@ -214,7 +239,17 @@ class Helicopter:
             uu, v, w, p, q, r, phi, th, _, om, qe = _floats(x, 11)
             if om <= 1.0:
                 raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
-            X, Y, Z, L, M, N, Q_R, Q_T = self._loads_at(uu, v, w, p, q, r, om, *_floats(u, 4))[:8]
+            t0, t1s, t1c, t0tr = _floats(u, 4)
+            # the main rotor as in _loads_at, the rest compiled (cosim/heli/shell_kernels.py) where
+            # it can be; where not, the Python form below
+            cw, sw, _, cx, cy, ct, cq, _, b1c, b1s, _ = self._main_rotor_at(uu, v, w, p, q, r, om, t0, t1s, t1c)
+            out = np.empty(11)
+            xt, zt = self.xt, self.zt
+            if shell_kernels.after_rotor(out, *self._shell, uu, v, w, p, q, r, phi, th, om, qe, t0tr, cw, sw,
+                                         cx, cy, ct, cq, b1c, b1s, math.hypot(uu + q * zt, w - q * xt),
+                                         (om * self.gear_tr) ** 2):
+                return out
+            X, Y, Z, L, M, N, Q_R, Q_T = self._loads_at(uu, v, w, p, q, r, om, t0, t1s, t1c, t0tr)[:8]
         m, g = self.mass_kg, self.g
         sph, cph = ops.sin(phi), ops.cos(phi)
         sth, cth = ops.sin(th), ops.cos(th)

@@ -396,6 +396,10 @@ class TailRotor:
         self._per_rho = {}
         self._solidity = geom.solidity
 
+    def per_rho(self, rho):
+        """(Lock number, sigma a / 2) at air density ``rho`` (kg/m^3): what :meth:`loads` uses."""
+        return self.g.lock(rho), 0.5 * self._solidity * self.g.lift_slope
+
     def loads(self, mu, mu_z, th0, omega, rho):
         """Returns (CT, CQ, beta0, lambda0) of the tail rotor (non-dimensional on its own
         Omega R and disc area)."""
