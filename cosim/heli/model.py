@@ -181,12 +181,16 @@ class Helicopter:
                                                     self.rho)
 
     def _loads_at(self, u, v, w, p, q, r, om, t0, t1s, t1c, t0tr):
+        return self._loads_after(u, v, w, p, q, r, om, t0tr,
+                                 *self._main_rotor_at(u, v, w, p, q, r, om, t0, t1s, t1c))
+
+    def _loads_after(self, u, v, w, p, q, r, om, t0tr, cw, sw, mu, cx, cy, ct, cq, b0, b1c, b1s, lam0):
+        """_loads_at's part after the main rotor's loads (:meth:`_main_rotor_at`)."""
         rho = self.rho
         R = self.mr_geom.radius_m
         OR = om * R
         xh, zh = self.xh, self.zh
         cs, ss = self._cs, self._ss
-        cw, sw, mu, cx, cy, ct, cq, b0, b1c, b1s, lam0 = self._main_rotor_at(u, v, w, p, q, r, om, t0, t1s, t1c)
         f0 = rho * self._mr_area * OR * OR
         Xw, Yw, Zw = f0 * cx, f0 * cy, -f0 * ct
         half_k = self._half_k
@@ -242,14 +246,15 @@ class Helicopter:
             t0, t1s, t1c, t0tr = _floats(u, 4)
             # the main rotor as in _loads_at, the rest compiled (cosim/heli/shell_kernels.py) where
             # it can be; where not, the Python form below
-            cw, sw, _, cx, cy, ct, cq, _, b1c, b1s, _ = self._main_rotor_at(uu, v, w, p, q, r, om, t0, t1s, t1c)
+            main = self._main_rotor_at(uu, v, w, p, q, r, om, t0, t1s, t1c)
+            cw, sw, _, cx, cy, ct, cq, _, b1c, b1s, _ = main
             out = np.empty(11)
             xt, zt = self.xt, self.zt
             if shell_kernels.after_rotor(out, *self._shell, uu, v, w, p, q, r, phi, th, om, qe, t0tr, cw, sw,
                                          cx, cy, ct, cq, b1c, b1s, math.hypot(uu + q * zt, w - q * xt),
                                          (om * self.gear_tr) ** 2):
                 return out
-            X, Y, Z, L, M, N, Q_R, Q_T = self._loads_at(uu, v, w, p, q, r, om, t0, t1s, t1c, t0tr)[:8]
+            X, Y, Z, L, M, N, Q_R, Q_T = self._loads_after(uu, v, w, p, q, r, om, t0tr, *main)[:8]
         m, g = self.mass_kg, self.g
         sph, cph = ops.sin(phi), ops.cos(phi)
         sth, cth = ops.sin(th), ops.cos(th)

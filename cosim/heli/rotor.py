@@ -85,6 +85,7 @@ theta* = theta_0tr + k3 beta_0 and quasi-steady coning beta_0 = (gamma/lambda_be
 import math
 
 import numpy as np
+from numpy.linalg._umath_linalg import solve as solve_gufunc  # what np.linalg.solve calls
 
 from cosim.heli import rotor_kernels as K, solvers
 from cosim.heli.ops import ops
@@ -276,7 +277,13 @@ class MainRotor:
         # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand sides
         # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc
         K.balance(self._balance, G, F, proj.dot(uTrc), half_gamma, lb2, pbar, qbar)
-        sol = ops.solve(*self._balance_views)
+        # np.linalg.solve's own gufunc (the same dgesv), without its wrappers' cost; a result that
+        # is not finite (a singular or overflowing matrix) is np.linalg.solve's, raising as it does
+        sol = solve_gufunc(*self._balance_views, signature="dd->d")
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
+        if not math.isfinite(x0 + y0 + z0 + x1 + y1 + z1 + x2 + y2 + z2):
+            sol = np.linalg.solve(*self._balance_views)
+            (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
         s0, s1, s2 = sol.T
         TW = uTW.dot(w)
         t_theta, t_pq, t_l = float(w.dot(uT2t)), float(w.dot(uTp)), float(w.dot(uT))
@@ -295,7 +302,6 @@ class MainRotor:
             ct_a = ct_a + ct_c * lam1c
             nu = solve_nu(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
         lam = nu - mu_z
-        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
         b0, b1c, b1s = x0 + y0 * lam + z0 * lam1c, x1 + y1 * lam + z1 * lam1c, x2 + y2 * lam + z2 * lam1c
         ct = ct_a + ct_l * lam
         delta = g.delta0 + g.delta2 * ct * ct
