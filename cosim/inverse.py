@@ -95,6 +95,9 @@ def heading_rate(x):
 def augmented_derivative(model, X, u):
     """Derivative of the 14-vector [model state (11), earth position (3)] with the controls
     ``u`` (4,): the model's ``f`` and the earth-axis velocity ``L_EB (u, v, w)``."""
+    fast = getattr(model, "augmented_f", None)
+    if fast is not None:  # the flight model's own form of this (cosim.heli: the same doubles)
+        return fast(X, u)
     x = X[:11]
     f = model.f(x, u)
     # ndarray.dot is @ here (the same dgemv call), with less overhead

@@ -129,6 +129,7 @@ class Helicopter:
         self.engine = Engine(ac)
         self.omega_nominal = self.engine.omega_i
         self._shell = self.shell_constants()
+        self._E = np.empty((3, 3))  # L_EB as the compiled f leaves it (augmented_f)
 
     def shell_constants(self):
         """The constants of :func:`cosim.heli.shell_kernels.after_rotor` (the same doubles as the
@@ -238,23 +239,44 @@ class Helicopter:
         if ops.traced:
             X, Y, Z, L, M, N, Q_R, Q_T = self._loads(x, u)[:8]
             uu, v, w, p, q, r, phi, th = (x[i] for i in range(8))
-            om, qe = x[9], x[10]
-        else:  # the state unpacked once, for the loads and the rigid body
-            uu, v, w, p, q, r, phi, th, _, om, qe = _floats(x, 11)
-            if om <= 1.0:
-                raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
-            t0, t1s, t1c, t0tr = _floats(u, 4)
-            # the main rotor as in _loads_at, the rest compiled (cosim/heli/shell_kernels.py) where
-            # it can be; where not, the Python form below
-            main = self._main_rotor_at(uu, v, w, p, q, r, om, t0, t1s, t1c)
-            cw, sw, _, cx, cy, ct, cq, _, b1c, b1s, _ = main
-            out = np.empty(11)
-            xt, zt = self.xt, self.zt
-            if shell_kernels.after_rotor(out, *self._shell, uu, v, w, p, q, r, phi, th, om, qe, t0tr, cw, sw,
-                                         cx, cy, ct, cq, b1c, b1s, math.hypot(uu + q * zt, w - q * xt),
-                                         (om * self.gear_tr) ** 2):
-                return out
-            X, Y, Z, L, M, N, Q_R, Q_T = self._loads_after(uu, v, w, p, q, r, om, t0tr, *main)[:8]
+            return self._rigid_body(uu, v, w, p, q, r, phi, th, x[9], x[10], X, Y, Z, L, M, N, Q_R, Q_T)
+        out = np.empty(11)
+        self._f_into(out, x, u)
+        return out
+
+    def augmented_f(self, X, u):
+        """``[f(x, u), L_EB(phi, theta, psi) (u, v, w)]`` (14,) for ``X = [x (11), ...]``: the
+        derivative of the state and of the earth-axis position that the inverse simulation
+        integrates (:func:`cosim.inverse.augmented_derivative`, the same doubles)."""
+        out = np.empty(14)
+        if not self._f_into(out, X[:11], u):
+            shell_kernels.earth_from_body(self._E, float(X[6]), float(X[7]), float(X[8]))
+        # numpy's dgemv, as earth_from_body(...).dot(x[:3]) calls it
+        self._E.dot(X[:3], out=out[11:])
+        return out
+
+    def _f_into(self, out, x, u):
+        """f(x, u) into ``out[:11]``; True if compiled (cosim/heli/shell_kernels.py), which also
+        leaves L_EB(phi, theta, psi) in ``self._E``; False if by the Python form."""
+        uu, v, w, p, q, r, phi, th, psi, om, qe = _floats(x, 11)
+        if om <= 1.0:
+            raise CosimError(f"rotor speed {om:.3g} rad/s: the rotor has stopped")
+        t0, t1s, t1c, t0tr = _floats(u, 4)
+        # the main rotor as in _loads_at, the rest compiled where it can be (hypot and ** are
+        # CPython's own: computed here), else the Python form
+        main = self._main_rotor_at(uu, v, w, p, q, r, om, t0, t1s, t1c)
+        cw, sw, _, cx, cy, ct, cq, _, b1c, b1s, _ = main
+        xt, zt = self.xt, self.zt
+        if shell_kernels.after_rotor(out, *self._shell, self._E, uu, v, w, p, q, r, phi, th, psi, om, qe, t0tr,
+                                     cw, sw, cx, cy, ct, cq, b1c, b1s, math.hypot(uu + q * zt, w - q * xt),
+                                     (om * self.gear_tr) ** 2):
+            return True
+        loads = self._loads_after(uu, v, w, p, q, r, om, t0tr, *main)[:8]
+        out[:11] = self._rigid_body(uu, v, w, p, q, r, phi, th, om, qe, *loads)
+        return False
+
+    def _rigid_body(self, uu, v, w, p, q, r, phi, th, om, qe, X, Y, Z, L, M, N, Q_R, Q_T):
+        """The state derivative from the loads (the rigid body and the engine)."""
         m, g = self.mass_kg, self.g
         sph, cph = ops.sin(phi), ops.cos(phi)
         sth, cth = ops.sin(th), ops.cos(th)

@@ -34,7 +34,7 @@ import numba
 from cosim.heli.rotor_kernels import glauert_root
 from cosim.heli.vrs import VRS_M_FULL, VRS_M_OFF, VRS_X_FULL, VRS_X_ON
 
-__all__ = ["C_NAMES", "after_rotor", "smoothstep", "vrs_weight", "segment"]
+__all__ = ["C_NAMES", "earth_from_body", "after_rotor", "smoothstep", "vrs_weight", "segment"]
 
 #: the constants' order in the array :func:`after_rotor` takes
 C_NAMES = ("rho", "R", "mr_area", "half_k", "cs", "ss", "xh", "zh", "gear_tr", "tR", "xt", "zt", "tr_area",
@@ -49,6 +49,17 @@ C_NAMES = ("rho", "R", "mr_area", "half_k", "cs", "ss", "xh", "zh", "gear_tr", "
  TR_FLAP_SPRING, TR_FLAP_INERTIA, TR_K3, TR_DELTA0, TR_DELTA2, TR_SOLIDITY, TR_K_PROFILE, TR_VORTEX_RING,
  SP, SS_F, FL, FXA, FZA, TAILPLANE, FIN, M_KG, G, IXX, IYY, IZZ, IXZ, J00, J02, J11, J20, J22,
  E_INERTIA, E_K3, E_TAU, E_OMEGA_I) = (*range(29), 29, 38, *range(47, 62))
+
+
+@numba.njit("void(float64[:, ::1], float64, float64, float64)", cache=True, nogil=True)
+def earth_from_body(E, phi, theta, psi):
+    """:func:`cosim.inverse.earth_from_body` (L_EB, 3-2-1 Euler angles) written to ``E`` (3, 3)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    E[0, 0], E[0, 1], E[0, 2] = ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp
+    E[1, 0], E[1, 1], E[1, 2] = ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp
+    E[2, 0], E[2, 1], E[2, 2] = -st, sf * ct, cf * ct
 
 
 @numba.njit("float64(float64)", cache=True, nogil=True)
@@ -115,17 +126,19 @@ def _surface(c, k, xz, u, v, w, p, q, r, rho):
     return X, Y, Z, -z * Y, z * X - x * Z, x * Y
 
 
-@numba.njit("boolean(float64[::1], float64[::1], float64[:, ::1], float64[:, ::1], float64, float64, float64, "
+@numba.njit("boolean(float64[::1], float64[::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64, "
             "float64, float64, float64, float64, float64, float64, float64, float64, float64, float64, float64, "
-            "float64, float64, float64, float64, float64, float64, float64)", cache=True, nogil=True)
-def after_rotor(out, c, ta, tb, uu, v, w, p, q, r, phi, th, om, qe, t0tr, cw, sw,
+            "float64, float64, float64, float64, float64, float64, float64, float64, float64, float64)",
+            cache=True, nogil=True)
+def after_rotor(out, c, ta, tb, E, uu, v, w, p, q, r, phi, th, psi, om, qe, t0tr, cw, sw,
                 cx, cy, ct, cq, b1c, b1s, hyp_t, omt_sq):
-    """Write ``f(x, u)`` (11,) to ``out`` from the state, the tail-rotor collective ``t0tr``, the
+    """Write ``f(x, u)`` (11,) to ``out[:11]`` and L_EB(phi, th, psi) to ``E`` (3, 3) (as
+    :func:`earth_from_body` builds it) from the state, the tail-rotor collective ``t0tr``, the
     main rotor's hub-wind direction ``cw``, ``sw`` and loads ``cx .. b1s``
     (:meth:`cosim.heli.rotor.MainRotor.loads`), ``hyp_t`` = ``math.hypot`` of the tail rotor's
     in-plane velocity and ``omt_sq`` = ``(om * gear_tr) ** 2``; False (``out`` unspecified)
     where the Python form must compute it (module docstring)."""
-    for a in (uu, v, w, p, q, r, phi, th, om, qe, t0tr, cw, sw, cx, cy, ct, cq, b1c, b1s, hyp_t, omt_sq):
+    for a in (uu, v, w, p, q, r, phi, th, psi, om, qe, t0tr, cw, sw, cx, cy, ct, cq, b1c, b1s, hyp_t, omt_sq):
         if not abs(a) < math.inf:
             return False
     rho = c[RHO]
@@ -252,4 +265,5 @@ def after_rotor(out, c, ta, tb, uu, v, w, p, q, r, phi, th, om, qe, t0tr, cw, sw
     out[8] = tq / cth
     out[9] = (qe - (Q_R + c[GEAR_TR] * Q_T)) / c[E_INERTIA]
     out[10] = (c[E_K3] * (c[E_OMEGA_I] - om) - qe) / c[E_TAU]
+    earth_from_body(E, phi, th, psi)
     return True
