@@ -142,7 +142,8 @@ class Helicopter:
              1.0 if tr.vortex_ring else 0.0, fu.Sp, fu.Ss, fu.l, fu.xa, fu.za]
         for s in (self.tailplane, self.fin):
             v += [s.x, s.z, s.S, s.a, s.i0, s.clmax, s.d0, s.d1, s.d2]
-        v += [self.mass_kg, self.g, *self._Jl, *self._Ji, e.inertia, e.k3, e.tau, e.omega_i]
+        # 2.0 read at run time: x ** 2 as CPython computes it, pow (see cosim/heli/vrs_kernels.py)
+        v += [self.mass_kg, self.g, *self._Jl, *self._Ji, e.inertia, e.k3, e.tau, e.omega_i, 2.0]
         if len(v) != len(shell_kernels.C_NAMES) or (self.tailplane.plane, self.fin.plane) != ("xz", "xy"):
             raise CosimError("the compiled flight model does not match Helicopter's constants")
         return (np.array(v, dtype=float), np.array([fu.cd_a.x, fu.cd_a.y, fu.cm_a.y]),

@@ -5,7 +5,8 @@ After :meth:`cosim.heli.rotor.MainRotor.loads` (whose dot products and 3x3 solve
 BLAS calls) ``f`` does some 400 scalar float operations in Python: the main rotor's loads
 carried to body axes, the tail rotor (:meth:`cosim.heli.rotor.TailRotor.loads` with its
 Glauert inflow), the fuselage and the two surfaces (:mod:`cosim.heli.airframe`), the rigid
-body and the engine. :func:`after_rotor` does them in one call, each IEEE operation on the
+body and the engine. :func:`after_rotor` does them in one call (the tail rotor's vortex-ring
+inflow by :mod:`cosim.heli.vrs_kernels`), each IEEE operation on the
 same operands in the same order as the Python expressions (written the same way, so the
 order is Python's left to right; numba compiles without fast-math: no reassociation, no
 fused multiply-add), with the same libm calls (``sin``, ``cos``, ``atan2``, ``asin``,
@@ -16,8 +17,6 @@ the Python form, which then computes the whole ``f`` (:func:`after_rotor` return
 * a state that is not finite (CPython raises on ``sin(inf)``, its ``min``/``max`` and
   ``bisect`` treat NaN their own way), an incidence that is NaN, a pitch attitude at +-90 deg
   (the Python form raises);
-* the tail rotor's inflow inside the vortex-ring region, or where Glauert's Newton does not
-  converge (:func:`cosim.heli.vrs.vrs_inflow`, a bracketed solve in Python);
 * ``math.hypot`` (CPython's own algorithm, not the C library's) and ``omega ** 2`` (CPython's
   ``pow``) are computed by the caller and passed in.
 
@@ -32,9 +31,10 @@ import math
 import numba
 
 from cosim.heli.rotor_kernels import glauert_root
-from cosim.heli.vrs import VRS_M_FULL, VRS_M_OFF, VRS_X_FULL, VRS_X_ON
+from cosim.heli.vrs import VRS_X_FULL, VRS_X_ON
+from cosim.heli.vrs_kernels import vrs_inflow, vrs_weight
 
-__all__ = ["C_NAMES", "earth_from_body", "after_rotor", "smoothstep", "vrs_weight", "segment"]
+__all__ = ["C_NAMES", "earth_from_body", "after_rotor", "segment"]
 
 #: the constants' order in the array :func:`after_rotor` takes
 C_NAMES = ("rho", "R", "mr_area", "half_k", "cs", "ss", "xh", "zh", "gear_tr", "tR", "xt", "zt", "tr_area",
@@ -44,11 +44,11 @@ C_NAMES = ("rho", "R", "mr_area", "half_k", "cs", "ss", "xh", "zh", "gear_tr", "
            "t_x", "t_z", "t_S", "t_a", "t_i0", "t_clmax", "t_d0", "t_d1", "t_d2",
            "n_x", "n_z", "n_S", "n_a", "n_i0", "n_clmax", "n_d0", "n_d1", "n_d2",
            "m", "g", "Ixx", "Iyy", "Izz", "Ixz", "J00", "J02", "J11", "J20", "J22",
-           "e_inertia", "e_k3", "e_tau", "e_omega_i")
+           "e_inertia", "e_k3", "e_tau", "e_omega_i", "pow_two")
 (RHO, R, MR_AREA, HALF_K, CS, SS, XH, ZH, GEAR_TR, TR_R, XT, ZT, TR_AREA, FIN_BLOCKAGE, TR_LOCK, TR_K,
  TR_FLAP_SPRING, TR_FLAP_INERTIA, TR_K3, TR_DELTA0, TR_DELTA2, TR_SOLIDITY, TR_K_PROFILE, TR_VORTEX_RING,
  SP, SS_F, FL, FXA, FZA, TAILPLANE, FIN, M_KG, G, IXX, IYY, IZZ, IXZ, J00, J02, J11, J20, J22,
- E_INERTIA, E_K3, E_TAU, E_OMEGA_I) = (*range(29), 29, 38, *range(47, 62))
+ E_INERTIA, E_K3, E_TAU, E_OMEGA_I, POW_TWO) = (*range(29), 29, 38, *range(47, 63))
 
 
 @numba.njit("void(float64[:, ::1], float64, float64, float64)", cache=True, nogil=True)
@@ -60,19 +60,6 @@ def earth_from_body(E, phi, theta, psi):
     E[0, 0], E[0, 1], E[0, 2] = ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp
     E[1, 0], E[1, 1], E[1, 2] = ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp
     E[2, 0], E[2, 1], E[2, 2] = -st, sf * ct, cf * ct
-
-
-@numba.njit("float64(float64)", cache=True, nogil=True)
-def smoothstep(t):
-    """:func:`cosim.heli.vrs.smoothstep`."""
-    return 0.0 if t <= 0.0 else 1.0 if t >= 1.0 else t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
-
-
-@numba.njit("float64(float64, float64)", cache=True, nogil=True)
-def vrs_weight(X, M):
-    """:func:`cosim.heli.vrs.vrs_weight`."""
-    wx = smoothstep((X - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON))
-    return 0.0 if wx == 0.0 else wx * (1.0 - smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL)))
 
 
 @numba.njit("UniTuple(int64, 2)(float64[::1], float64)", cache=True, nogil=True)
@@ -178,15 +165,17 @@ def after_rotor(out, c, ta, tb, E, uu, v, w, p, q, r, phi, th, psi, om, qe, t0tr
     a = abs(ct_a - ct_l * mu_z)
     if 1e-6 > a:  # Python's max(a, 1e-6)
         a = 1e-6
-    nu, step = glauert_root(ct_a, ct_l, mu, mu_z, 1.0, math.sqrt(a / 2.0))
+    nu0 = math.sqrt(a / 2.0)
+    nu, step = glauert_root(ct_a, ct_l, mu, mu_z, 1.0, nu0)
     if c[TR_VORTEX_RING] != 0.0:
         ctn = ct_a + ct_l * (1.0 * nu - mu_z)
         nh = math.sqrt(0.5 * abs(ctn))
-        if not (nh > 1e-12 and abs(step) < 1e-12):
-            return False
-        Xd = (1.0 if ctn >= 0.0 else -1.0) * mu_z / nh
-        if not ((Xd - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON) <= 0.0 or vrs_weight(Xd, mu / nh) == 0.0):
-            return False
+        outside = False
+        if nh > 1e-12 and abs(step) < 1e-12:
+            Xd = (1.0 if ctn >= 0.0 else -1.0) * mu_z / nh
+            outside = (Xd - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON) <= 0.0 or vrs_weight(Xd, mu / nh) == 0.0
+        if not outside:
+            nu = vrs_inflow(ct_a, ct_l, mu, mu_z, 1.0, nu if abs(step) < 1e-12 else nu0, c[POW_TWO])
     lam = nu - mu_z
     ctt = ct_a + ct_l * lam
     delta = c[TR_DELTA0] + c[TR_DELTA2] * ctt * ctt
