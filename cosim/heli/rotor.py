@@ -94,6 +94,20 @@ from cosim.heli.vrs import VRS_K, VRS_M_FULL, VRS_M_OFF, VRS_X_FULL, VRS_X_ON, V
 # the blended inflow of the vortex-ring region and its bracketed root (cosim/heli/vrs.py)
 from cosim.heli.vrs import inflow, vrs_inflow as _vrs_inflow, vrs_weight as _vrs_weight  # noqa: F401
 
+def solve_listed(a, b):
+    """``(x, x.tolist())`` for ``x = np.linalg.solve(a, b)``, float64 (n, n) and (n, k): by the
+    gufunc np.linalg.solve calls (the same LAPACK dgesv, so the same doubles) without its
+    wrappers' checks and error-state context (some 6 us of its 9); where the result is not
+    finite (a singular or overflowing matrix), by np.linalg.solve itself, which raises
+    LinAlgError on a singular one (the gufunc alone has warned of an invalid value by then)."""
+    x = solve_gufunc(a, b, signature="dd->d")
+    rows = x.tolist()
+    if not math.isfinite(sum(map(sum, rows))):
+        x = np.linalg.solve(a, b)
+        rows = x.tolist()
+    return x, rows
+
+
 def _newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring=True):
     """Solve nu = inflow(C_T, mu, mu_z) with C_T = ct_a + ct_l (kappa nu - mu_z).
 
@@ -277,13 +291,7 @@ class MainRotor:
         # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand sides
         # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc
         K.balance(self._balance, G, F, proj.dot(uTrc), half_gamma, lb2, pbar, qbar)
-        # np.linalg.solve's own gufunc (the same dgesv), without its wrappers' cost; a result that
-        # is not finite (a singular or overflowing matrix) is np.linalg.solve's, raising as it does
-        sol = solve_gufunc(*self._balance_views, signature="dd->d")
-        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
-        if not math.isfinite(x0 + y0 + z0 + x1 + y1 + z1 + x2 + y2 + z2):
-            sol = np.linalg.solve(*self._balance_views)
-            (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = sol.tolist()
+        sol, ((x0, y0, z0), (x1, y1, z1), (x2, y2, z2)) = solve_listed(*self._balance_views)
         s0, s1, s2 = sol.T
         TW = uTW.dot(w)
         t_theta, t_pq, t_l = float(w.dot(uT2t)), float(w.dot(uTp)), float(w.dot(uT))
