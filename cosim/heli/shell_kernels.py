@@ -22,8 +22,9 @@ the Python form, which then computes the whole ``f`` (:func:`after_rotor` return
 
 The aircraft's constants come in one array (:data:`C_NAMES` order, ``Helicopter.shell_constants``), the
 fuselage's tables in two (rows: abscissa, then the tables that share it). The signature is
-explicit, so the kernel is compiled (or read from numba's cache) on import, before a study's
-cases fork.
+explicit (and :func:`earth_from_body`'s, which Python calls too), so they are compiled (or read
+from numba's cache) on import, before a study's cases fork; the functions they call are compiled
+into them (their own signatures are left to numba: each one given would be loaded on import).
 """
 
 import math
@@ -62,7 +63,7 @@ def earth_from_body(E, phi, theta, psi):
     E[2, 0], E[2, 1], E[2, 2] = -st, sf * ct, cf * ct
 
 
-@numba.njit("UniTuple(int64, 2)(float64[::1], float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def segment(x, v):
     """``(i, inside)``: :func:`cosim.heli.airframe._segment`'s segment (``bisect_right(x, v) - 1``)
     for v not NaN; inside 0 below the table (i = 0) or above it (i = -1)."""

@@ -22,20 +22,20 @@ __all__ = ["smoothstep", "vrs_weight", "windmill", "leishman", "bridge", "glauer
 _K0, _K1, _K2, _K3, _K4 = VRS_K
 
 
-@numba.njit("float64(float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def smoothstep(t):
     """:func:`cosim.heli.vrs.smoothstep`."""
     return 0.0 if t <= 0.0 else 1.0 if t >= 1.0 else t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 
 
-@numba.njit("float64(float64, float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def vrs_weight(X, M):
     """:func:`cosim.heli.vrs.vrs_weight`."""
     wx = smoothstep((X - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON))
     return 0.0 if wx == 0.0 else wx * (1.0 - smoothstep((M - VRS_M_FULL) / (VRS_M_OFF - VRS_M_FULL)))
 
 
-@numba.njit("float64(float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def windmill(X):
     """:func:`cosim.heli.vrs.windmill`."""
     a = 0.25 * X * X - 1.0
@@ -44,7 +44,7 @@ def windmill(X):
     return 1.0 / (0.5 * X + math.sqrt(a))
 
 
-@numba.njit("float64(float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def leishman(X):
     """:func:`cosim.heli.vrs.leishman`'s value (its first result)."""
     x = -X
@@ -52,14 +52,14 @@ def leishman(X):
     return v / _K0
 
 
-@numba.njit("float64(float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def _leishman_slope(X):
     x = -X
     dv = _K1 + x * (2.0 * _K2 + x * (3.0 * _K3 + x * 4.0 * _K4))
     return -dv / _K0
 
 
-@numba.njit("float64(float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def bridge(X):
     """:func:`cosim.heli.vrs.bridge`."""
     y0, m0 = leishman(VRS_X_END), _leishman_slope(VRS_X_END)
@@ -73,7 +73,7 @@ def bridge(X):
             + (-2.0 * t3 + 3.0 * t2) * y1 + (t3 - t2) * h * m1)
 
 
-@numba.njit("float64(float64, float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def glauert(X, M):
     """:func:`cosim.heli.vrs.glauert` (numeric form)."""
     lo, hi = 0.0, (0.0 if 0.0 > X else X) + 1.0
@@ -99,7 +99,7 @@ def glauert(X, M):
     return g
 
 
-@numba.njit("float64(float64, float64, float64, float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def inflow(ct, mu, mu_z, two):
     """:func:`cosim.heli.vrs.inflow` (its numeric form, ``_inflow_numeric``); ``two`` = 2.0."""
     s = 1.0 if ct >= 0.0 else -1.0
@@ -121,7 +121,7 @@ def inflow(ct, mu, mu_z, two):
     return s * nh * g
 
 
-@numba.njit("float64(float64, float64, float64, float64, float64, float64, float64)", cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
 def vrs_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, two):
     """:func:`cosim.heli.vrs.vrs_inflow` (numeric form); ``two`` = 2.0."""
     a, ha = nu, nu - inflow(ct_a + ct_l * (kappa * nu - mu_z), mu, mu_z, two)
