@@ -12,7 +12,6 @@ import pytest
 from cosim import inverse
 from cosim.errors import CosimError
 from cosim.heli import Helicopter, shell_kernels, vrs, vrs_kernels
-from cosim.heli.rotor import solve_listed
 
 
 def _same(a, b):
@@ -121,6 +120,14 @@ def test_vrs_kernels_equal_the_python_inflow_bit_for_bit():
         mu, mu_z = rng.uniform(0.7, 1.2) * nh, rng.uniform(0.5, 3.0) * nh
         assert _same(vrs_kernels.inflow(ct, mu, mu_z, 2.0), vrs.inflow(ct, mu, mu_z)), (ct, mu, mu_z)
     assert vrs_kernels.inflow(0.0, 0.0, 0.0, 2.0) == vrs.inflow(0.0, 0.0, 0.0) == 0.0
+    from cosim.heli.rotor import _newton_inflow
+
+    for _ in range(3000):  # the rotors' inflow solve, Glauert's Newton then the vortex ring's
+        ct_a, ct_l = rng.normal(0.0, 0.01), -rng.uniform(0.01, 0.1)
+        mu, mu_z, nu = rng.uniform(0.0, 0.1), rng.normal(0.0, 0.1), rng.uniform(0.001, 0.1)
+        for vr in (True, False):
+            assert _same(vrs_kernels.newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, nu, vr, 2.0),
+                         _newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, nu, vr))
 
 
 def _states(heli, n, seed):
@@ -212,19 +219,31 @@ def test_states_the_kernel_refuses_give_the_python_forms_answer(heli, monkeypatc
         heli.f(x, tr.u)
 
 
-def test_solve_listed_is_np_linalg_solve():
+def test_the_solve_gufunc_is_np_linalg_solve():
+    """MainRotor.loads calls the gufunc np.linalg.solve calls, on views of its balance array."""
+    from numpy.linalg._umath_linalg import solve
+
     rng = np.random.default_rng(6)
     for _ in range(2000):
         A = rng.normal(size=(6, 3)) * np.exp(rng.uniform(-20, 20))
-        a, b = A[:3], A[3:]  # views, as MainRotor.loads passes them
-        x, rows = solve_listed(a, b)
-        assert _same(x, np.linalg.solve(a, b)) and rows == x.tolist()
-    singular = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]])
-    with pytest.warns(RuntimeWarning), pytest.raises(np.linalg.LinAlgError, match="Singular matrix"):
-        solve_listed(singular, np.eye(3))
-    huge = np.diag([1e-308, 1.0, 1.0])
-    with np.errstate(all="ignore"):
-        assert _same(solve_listed(huge, np.full((3, 3), 1e10))[0], np.linalg.solve(huge, np.full((3, 3), 1e10)))
+        a, b = A[:3], A[3:]
+        assert _same(solve(a, b, signature="dd->d"), np.linalg.solve(a, b))
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
+def test_a_singular_flapping_matrix_raises_as_np_linalg_solve_does(heli, monkeypatch):
+    from cosim.heli import rotor_kernels
+
+    def singular(A, *args):
+        A[:3] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]
+        A[3:] = 1.0
+
+    tr = heli.trim(40.0)
+    monkeypatch.setattr(rotor_kernels, "balance", singular)
+    with pytest.raises(np.linalg.LinAlgError, match="Singular matrix"):
+        heli.main_rotor.loads(0.2, 0.01, 0.0, 0.0, 0.2, 0.0, 0.0, heli.omega_nominal, heli.rho)
+    with pytest.raises(np.linalg.LinAlgError, match="Singular matrix"):
+        heli.f(tr.x, tr.u)
 
 
 def test_a_dot_into_a_slice_is_the_same_dgemv():

@@ -87,26 +87,12 @@ import math
 import numpy as np
 from numpy.linalg._umath_linalg import solve as solve_gufunc  # what np.linalg.solve calls
 
-from cosim.heli import rotor_kernels as K, solvers
+from cosim.heli import rotor_kernels as K, shell_kernels, solvers
 from cosim.heli.ops import ops
 # the vortex-ring axial curve and blend (cosim/heli/vrs.py); the constants are read as rotor's too
 from cosim.heli.vrs import VRS_K, VRS_M_FULL, VRS_M_OFF, VRS_X_FULL, VRS_X_ON, VRS_X_WM  # noqa: F401
 # the blended inflow of the vortex-ring region and its bracketed root (cosim/heli/vrs.py)
 from cosim.heli.vrs import inflow, vrs_inflow as _vrs_inflow, vrs_weight as _vrs_weight  # noqa: F401
-
-def solve_listed(a, b):
-    """``(x, x.tolist())`` for ``x = np.linalg.solve(a, b)``, float64 (n, n) and (n, k): by the
-    gufunc np.linalg.solve calls (the same LAPACK dgesv, so the same doubles) without its
-    wrappers' checks and error-state context (some 6 us of its 9); where the result is not
-    finite (a singular or overflowing matrix), by np.linalg.solve itself, which raises
-    LinAlgError on a singular one (the gufunc alone has warned of an invalid value by then)."""
-    x = solve_gufunc(a, b, signature="dd->d")
-    rows = x.tolist()
-    if not math.isfinite(sum(map(sum, rows))):
-        x = np.linalg.solve(a, b)
-        rows = x.tolist()
-    return x, rows
-
 
 def _newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring=True):
     """Solve nu = inflow(C_T, mu, mu_z) with C_T = ct_a + ct_l (kappa nu - mu_z).
@@ -246,11 +232,14 @@ class MainRotor:
                        buf[K.W:K.W + 3], buf[K.EX], buf[K.EY], buf[K.DR])
         A = self._balance = np.zeros((6, 3))
         self._balance_views = (A[:3], A[3:])
+        self._scalars = np.zeros(8)  # shell_kernels.inflow_flap's results: the flapping first
+        self._beta = self._scalars[:3]
 
     def __getstate__(self):
         # the views alias the working array: a copy makes its own
         state = dict(self.__dict__)
-        del state["_rows"], state["_views"], state["_balance"], state["_balance_views"]
+        for name in ("_rows", "_views", "_balance", "_balance_views", "_scalars", "_beta"):
+            del state[name]
         return state
 
     def __setstate__(self, state):
@@ -291,31 +280,22 @@ class MainRotor:
         # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand sides
         # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc
         K.balance(self._balance, G, F, proj.dot(uTrc), half_gamma, lb2, pbar, qbar)
-        sol, ((x0, y0, z0), (x1, y1, z1), (x2, y2, z2)) = solve_listed(*self._balance_views)
+        # np.linalg.solve's own gufunc (the same dgesv); a singular matrix raises below, where
+        # np.linalg.solve does (the dot products may have warned of NaN by then)
+        sol = solve_gufunc(*self._balance_views, signature="dd->d")
         s0, s1, s2 = sol.T
         TW = uTW.dot(w)
-        t_theta, t_pq, t_l = float(w.dot(uT2t)), float(w.dot(uTp)), float(w.dot(uT))
-        ct_a = k * (t_theta - t_pq - float(TW.dot(s0)))
-        ct_l = k * (-t_l - float(TW.dot(s1)))
-        ct_c = k * (-float(w.dot(uTrc)) - float(TW.dot(s2)))
-        vr, sqrt = self.vortex_ring, math.sqrt
-        # kappa = 1 in the inflow solves (1.0 * nu is nu); _start inlined
-        # (Glauert's root alone, compiled, without the vortex ring)
-        solve_nu = _newton_inflow if vr else K.glauert_nu
-        nu = solve_nu(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
-        lam1c = 0.0
-        if self.skew_gradient and mu > 0.0:
-            a = abs(nu - mu_z)
-            lam1c = nu * mu / (sqrt(mu * mu + a * a) + a)  # skew_gradient(nu, nu - mu_z, mu)
-            ct_a = ct_a + ct_c * lam1c
-            nu = solve_nu(ct_a, ct_l, mu, mu_z, 1.0, sqrt(max(abs(ct_a - ct_l * mu_z), 1e-6) / 2.0), vr)
-        lam = nu - mu_z
-        b0, b1c, b1s = x0 + y0 * lam + z0 * lam1c, x1 + y1 * lam + z1 * lam1c, x2 + y2 * lam + z2 * lam1c
-        ct = ct_a + ct_l * lam
-        delta = g.delta0 + g.delta2 * ct * ct
+        # C_T's parts, the inflow and its skew, the flapping, C_T and delta: compiled
+        # (cosim/heli/shell_kernels.py), the dot products numpy's
+        sc = self._scalars
+        if not shell_kernels.inflow_flap(sc, sol, k, w.dot(uT2t), w.dot(uTp), w.dot(uT), TW.dot(s0), TW.dot(s1),
+                                         w.dot(uTrc), TW.dot(s2), mu, mu_z, self.skew_gradient, self.vortex_ring,
+                                         g.delta0, g.delta2, 2.0):
+            np.linalg.solve(*self._balance_views)
+        b0, b1c, b1s, nu, lam1c, lam, ct, delta = sc.tolist()
         # rows bl c - d s, -bl s - d c, d r with uP = rc lam1c + lam + upq + beta W,
         # ell = uT2t - uP uT, d = uP uT theta - uP uP + uT (delta / a) uT, bl = (b0 + b1c c + b1s s) ell
-        K.load_rows(self._rows, np.array([b0, b1c, b1s]).dot(W), lam, lam1c, b0, b1c, b1s, delta / g.lift_slope)
+        K.load_rows(self._rows, self._beta.dot(W), lam, lam1c, b0, b1c, b1s, delta / g.lift_slope)
         cx = k * float(w.dot(ex))
         cy = k * float(w.dot(ey))
         cq = (k * float(w.dot(dr)) + self._solidity * delta / 8.0 * (self.k_profile - 1.0) * mu * mu

@@ -31,11 +31,9 @@ import math
 
 import numba
 
-from cosim.heli.rotor_kernels import glauert_root
-from cosim.heli.vrs import VRS_X_FULL, VRS_X_ON
-from cosim.heli.vrs_kernels import vrs_inflow, vrs_weight
+from cosim.heli.vrs_kernels import newton_inflow
 
-__all__ = ["C_NAMES", "earth_from_body", "after_rotor", "segment"]
+__all__ = ["C_NAMES", "earth_from_body", "after_rotor", "segment", "inflow_flap"]
 
 #: the constants' order in the array :func:`after_rotor` takes
 C_NAMES = ("rho", "R", "mr_area", "half_k", "cs", "ss", "xh", "zh", "gear_tr", "tR", "xt", "zt", "tr_area",
@@ -166,17 +164,7 @@ def after_rotor(out, c, ta, tb, E, uu, v, w, p, q, r, phi, th, psi, om, qe, t0tr
     a = abs(ct_a - ct_l * mu_z)
     if 1e-6 > a:  # Python's max(a, 1e-6)
         a = 1e-6
-    nu0 = math.sqrt(a / 2.0)
-    nu, step = glauert_root(ct_a, ct_l, mu, mu_z, 1.0, nu0)
-    if c[TR_VORTEX_RING] != 0.0:
-        ctn = ct_a + ct_l * (1.0 * nu - mu_z)
-        nh = math.sqrt(0.5 * abs(ctn))
-        outside = False
-        if nh > 1e-12 and abs(step) < 1e-12:
-            Xd = (1.0 if ctn >= 0.0 else -1.0) * mu_z / nh
-            outside = (Xd - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON) <= 0.0 or vrs_weight(Xd, mu / nh) == 0.0
-        if not outside:
-            nu = vrs_inflow(ct_a, ct_l, mu, mu_z, 1.0, nu if abs(step) < 1e-12 else nu0, c[POW_TWO])
+    nu = newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, math.sqrt(a / 2.0), c[TR_VORTEX_RING] != 0.0, c[POW_TWO])
     lam = nu - mu_z
     ctt = ct_a + ct_l * lam
     delta = c[TR_DELTA0] + c[TR_DELTA2] * ctt * ctt
@@ -257,3 +245,40 @@ def after_rotor(out, c, ta, tb, E, uu, v, w, p, q, r, phi, th, psi, om, qe, t0tr
     out[10] = (c[E_K3] * (c[E_OMEGA_I] - om) - qe) / c[E_TAU]
     earth_from_body(E, phi, th, psi)
     return True
+
+
+@numba.njit("boolean(float64[::1], float64[:, ::1], float64, float64, float64, float64, float64, float64, float64, "
+            "float64, float64, float64, boolean, boolean, float64, float64, float64)", cache=True, nogil=True)
+def inflow_flap(out, sol, k, t_theta, t_pq, t_l, d0, d1, d_rc, d2, mu, mu_z, skew, vortex_ring, delta0, delta2,
+                two):
+    """:meth:`cosim.heli.rotor.MainRotor.loads` between its solve and its in-plane integrands:
+    C_T's parts (``k`` = sigma a / 2 and the dot products ``w uT^2 theta``, ``w uT upq``,
+    ``w uT``, ``TW s0``, ``TW s1``, ``w uT rc``, ``TW s2``), the inflow (Glauert's root, the
+    vortex ring's if ``vortex_ring``) with the wake-skew gradient (``skew``), the flapping from
+    the solve's columns ``sol`` (3, 3), C_T and the profile drag delta:
+    ``out[:8] = (b0, b1c, b1s, nu, lam1c, lam, ct, delta)``. False if ``sol`` is not finite.
+    ``two`` = 2.0, at run time (see :mod:`cosim.heli.vrs_kernels`)."""
+    finite = True
+    for i in range(3):
+        for j in range(3):
+            if not abs(sol[i, j]) < math.inf:
+                finite = False
+    ct_a = k * (t_theta - t_pq - d0)
+    ct_l = k * (-t_l - d1)
+    ct_c = k * (-d_rc - d2)
+    a = abs(ct_a - ct_l * mu_z)
+    nu = newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, math.sqrt((a if not 1e-6 > a else 1e-6) / 2.0), vortex_ring, two)
+    lam1c = 0.0
+    if skew and mu > 0.0:
+        a = abs(nu - mu_z)
+        lam1c = nu * mu / (math.sqrt(mu * mu + a * a) + a)
+        ct_a = ct_a + ct_c * lam1c
+        a = abs(ct_a - ct_l * mu_z)
+        nu = newton_inflow(ct_a, ct_l, mu, mu_z, 1.0, math.sqrt((a if not 1e-6 > a else 1e-6) / 2.0), vortex_ring,
+                           two)
+    lam = nu - mu_z
+    for i in range(3):
+        out[i] = sol[i, 0] + sol[i, 1] * lam + sol[i, 2] * lam1c
+    ct = ct_a + ct_l * lam
+    out[3], out[4], out[5], out[6], out[7] = nu, lam1c, lam, ct, delta0 + delta2 * ct * ct
+    return finite

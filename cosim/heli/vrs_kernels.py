@@ -15,9 +15,11 @@ import math
 
 import numba
 
+from cosim.heli.rotor_kernels import glauert_root
 from cosim.heli.vrs import VRS_K, VRS_M_FULL, VRS_M_OFF, VRS_X_END, VRS_X_FULL, VRS_X_ON, VRS_X_WM
 
-__all__ = ["smoothstep", "vrs_weight", "windmill", "leishman", "bridge", "glauert", "inflow", "vrs_inflow"]
+__all__ = ["smoothstep", "vrs_weight", "windmill", "leishman", "bridge", "glauert", "inflow", "vrs_inflow",
+           "newton_inflow"]
 
 _K0, _K1, _K2, _K3, _K4 = VRS_K
 
@@ -149,3 +151,19 @@ def vrs_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, two):
         if abs(b - a) <= 1e-14 * (ab if ab > 1.0 else 1.0):  # max(1.0, abs(b))
             break
     return b
+
+
+@numba.njit(cache=True, nogil=True)
+def newton_inflow(ct_a, ct_l, mu, mu_z, kappa, nu, vortex_ring, two):
+    """:func:`cosim.heli.rotor._newton_inflow` (numeric form); ``two`` = 2.0."""
+    nu0 = nu
+    nu, step = glauert_root(ct_a, ct_l, mu, mu_z, kappa, nu)
+    if not vortex_ring:
+        return nu
+    ct = ct_a + ct_l * (kappa * nu - mu_z)
+    nh = math.sqrt(0.5 * abs(ct))
+    if nh > 1e-12 and abs(step) < 1e-12:
+        X = (1.0 if ct >= 0.0 else -1.0) * mu_z / nh
+        if (X - VRS_X_ON) / (VRS_X_FULL - VRS_X_ON) <= 0.0 or vrs_weight(X, mu / nh) == 0.0:
+            return nu
+    return vrs_inflow(ct_a, ct_l, mu, mu_z, kappa, nu if abs(step) < 1e-12 else nu0, two)
