@@ -11,6 +11,11 @@ Rigid body (Padfield 1996 section 3.1, Euler's equations in body axes), full ine
     m (du/dt + q w - r v) = X - m g sin(theta), etc.;  J domega/dt = M - omega x J omega;
     dphi/dt = p + (q sin phi + r cos phi) tan theta, dtheta/dt = q cos phi - r sin phi,
     dpsi/dt = (q sin phi + r cos phi) / cos theta.
+
+Numeric evaluations run the main rotor's loads (:meth:`MainRotor.loads`, numpy's BLAS calls)
+and everything after them compiled in one call (:func:`cosim.heli.shell_kernels.after_rotor`),
+the same doubles as the Python form written for both backends (tests/test_heli_shell.py), which
+computes what the compiled form refuses (a state that is not finite, pitch at +-90 deg).
 """
 
 from dataclasses import dataclass

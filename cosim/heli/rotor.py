@@ -259,8 +259,10 @@ class MainRotor:
         ``array * scalar`` for ``scalar * array`` and ``a + b`` for ``b + a`` are exact), every
         dot product numpy's ``ndarray.dot``, which reaches the same BLAS call as ``@`` for
         these shapes (ddot, dgemv, dgemm with the same arguments and strides), the 3x3 solve
-        ``np.linalg.solve``, and the scalars as floats. Not for two threads at once on one
-        rotor (they would share its working array).
+        the gufunc ``np.linalg.solve`` calls (without its wrappers' 6 us; a singular matrix
+        raises its LinAlgError), the scalars between the solve and the integrands compiled too
+        (:func:`cosim.heli.shell_kernels.inflow_flap`). Not for two threads at once on one
+        rotor (they would share its working arrays).
         """
         if ops.traced:
             return self.loads_generic(mu, mu_z, pbar, qbar, th0, th1s, th1c, omega, rho)

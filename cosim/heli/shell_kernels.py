@@ -25,6 +25,8 @@ fuselage's tables in two (rows: abscissa, then the tables that share it). The si
 explicit (and :func:`earth_from_body`'s, which Python calls too), so they are compiled (or read
 from numba's cache) on import, before a study's cases fork; the functions they call are compiled
 into them (their own signatures are left to numba: each one given would be loaded on import).
+numba keys a cached function on its own file only: after editing vrs_kernels.py or
+rotor_kernels.py, touch this file (tests/test_heli_shell.py would show the stale copy).
 """
 
 import math
