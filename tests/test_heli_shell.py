@@ -219,17 +219,6 @@ def test_states_the_kernel_refuses_give_the_python_forms_answer(heli, monkeypatc
         heli.f(x, tr.u)
 
 
-def test_the_solve_gufunc_is_np_linalg_solve():
-    """MainRotor.loads calls the gufunc np.linalg.solve calls, on views of its balance array."""
-    from numpy.linalg._umath_linalg import solve
-
-    rng = np.random.default_rng(6)
-    for _ in range(2000):
-        A = rng.normal(size=(6, 3)) * np.exp(rng.uniform(-20, 20))
-        a, b = A[:3], A[3:]
-        assert _same(solve(a, b, signature="dd->d"), np.linalg.solve(a, b))
-
-
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
 def test_a_singular_flapping_matrix_raises_as_np_linalg_solve_does(heli, monkeypatch):
     from cosim.heli import rotor_kernels

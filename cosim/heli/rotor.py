@@ -85,7 +85,6 @@ theta* = theta_0tr + k3 beta_0 and quasi-steady coning beta_0 = (gamma/lambda_be
 import math
 
 import numpy as np
-from numpy.linalg._umath_linalg import solve as solve_gufunc  # what np.linalg.solve calls
 
 from cosim.heli import rotor_kernels as K, shell_kernels, solvers
 from cosim.heli.ops import ops
@@ -282,18 +281,16 @@ class MainRotor:
         # M = half_gamma G + diag(lb2, lb2 - 1, lb2 - 1) and the right-hand sides
         # half_gamma (F0 - F1) + (0, 2 pbar, -2 qbar), -half_gamma F2, -half_gamma proj uTrc
         K.balance(self._balance, G, F, proj.dot(uTrc), half_gamma, lb2, pbar, qbar)
-        # np.linalg.solve's own gufunc (the same dgesv); a singular matrix raises below, where
-        # np.linalg.solve does (the dot products may have warned of NaN by then)
-        sol = solve_gufunc(*self._balance_views, signature="dd->d")
+        # np.linalg.solve itself (its gufunc is numpy's private module): a singular matrix raises here
+        sol = ops.solve(*self._balance_views)
         s0, s1, s2 = sol.T
         TW = uTW.dot(w)
         # C_T's parts, the inflow and its skew, the flapping, C_T and delta: compiled
         # (cosim/heli/shell_kernels.py), the dot products numpy's
         sc = self._scalars
-        if not shell_kernels.inflow_flap(sc, sol, k, w.dot(uT2t), w.dot(uTp), w.dot(uT), TW.dot(s0), TW.dot(s1),
-                                         w.dot(uTrc), TW.dot(s2), mu, mu_z, self.skew_gradient, self.vortex_ring,
-                                         g.delta0, g.delta2, 2.0):
-            np.linalg.solve(*self._balance_views)
+        shell_kernels.inflow_flap(sc, sol, k, w.dot(uT2t), w.dot(uTp), w.dot(uT), TW.dot(s0), TW.dot(s1),
+                                  w.dot(uTrc), TW.dot(s2), mu, mu_z, self.skew_gradient, self.vortex_ring,
+                                  g.delta0, g.delta2, 2.0)
         b0, b1c, b1s, nu, lam1c, lam, ct, delta = sc.tolist()
         # rows bl c - d s, -bl s - d c, d r with uP = rc lam1c + lam + upq + beta W,
         # ell = uT2t - uP uT, d = uP uT theta - uP uP + uT (delta / a) uT, bl = (b0 + b1c c + b1s s) ell
