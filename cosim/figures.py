@@ -54,7 +54,7 @@ def subplots(nrows=1, ncols=1, dpi=110, **kwargs):
     is drawn at measures its text once: the measures are kept per resolution.
     """
     import matplotlib
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from cosim.textcache import CachedCanvasAgg as FigureCanvasAgg
     from matplotlib.figure import Figure
 
     with matplotlib.rc_context(_RC):  # read when an axes is made
