@@ -17,6 +17,9 @@ the cheap way, with the same content:
   and a third of PIL's at level 1;
 - a line with far more points than the picture has pixel columns is drawn from its extremes
   per column (:func:`thin`), which is what the raster shows;
+- text is drawn by :mod:`cosim.textcache`'s renderer, which keeps what it laid out and rendered
+  (a string's glyphs, a glyph's bitmap at a fraction of a pixel, text metrics) for the next
+  figure the process draws: the same pixels, a label drawn again for a dictionary look-up;
 - :func:`preload` readies matplotlib (fonts, text layout, the math text parser) in a process
   that forks workers, so that each does not pay it again; and it makes, ahead, the figures a
   study case draws (:data:`KINDS`: their figure, axes and a dozen ticks an axis, about a third

@@ -14,7 +14,13 @@ renderer here keeps both:
   points are 26.6 integers, moved exactly; the bitmap's origin is the outline's box floored to
   whole pixels), so the bitmap is drawn at the position's whole pixels, as matplotlib's own.
 
-Anything else (math text, TeX) is matplotlib's own drawing.
+The renderer also keeps, across figures (matplotlib keeps them per renderer, and each new
+figure has its own), a string's width, height and descent, and a font's ascent, descent and
+line gap at a resolution, which ``Text._get_layout`` otherwise reads from the font's tables for
+each text it lays out (it asks a renderer for them first, ``_get_font_height_metrics``; the
+renderer's resolution is the figure's, as a canvas makes it). Every font is keyed by what
+matplotlib's lookup of it reads: the FontProperties' values and the font settings. Anything
+else (math text, TeX) is matplotlib's own drawing.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hi
 from matplotlib.font_manager import fontManager, get_font
 from matplotlib.ft2font import RenderMode
 
-__all__ = ["CachedRendererAgg", "CachedCanvasAgg", "clear", "STATS"]
+__all__ = ["CachedRendererAgg", "CachedCanvasAgg", "clear", "STATS", "MAX_GLYPHS"]
 
 _FONTS = {}  # font key: the font files matplotlib's lookup finds
 _SIZES = {}  # (font key, dpi, string, hinting flags): width, height, descent
@@ -35,6 +41,10 @@ _HEIGHTS = {}  # (font key, dpi): the font's ascent, descent and line gap
 _LAYOUTS = {}
 _GLYPHS = {}
 STATS = {"layout_hits": 0, "layout_misses": 0, "glyph_hits": 0, "glyph_misses": 0}
+
+MAX_GLYPHS = 100_000
+"""Bitmaps kept at most (a few hundred bytes each; a study's worker keeps a few thousand): past
+it, those kept are forgotten and kept again as they are drawn."""
 
 # what matplotlib's font lookup (FontManager.findfont, get_font) and text layout read of the settings
 _RC_KEYS = ("font.family", "font.style", "font.variant", "font.weight", "font.stretch", "font.size",
@@ -140,6 +150,8 @@ class CachedRendererAgg(RendererAgg):
             hit = _GLYPHS.get(gkey)
             if hit is None:
                 STATS["glyph_misses"] += 1
+                if len(_GLYPHS) >= MAX_GLYPHS:
+                    _GLYPHS.clear()
                 ft_object.set_size(size, dpi)
                 ft_object._set_transform(matrix, [fx, fy])
                 bitmap = ft_object._render_glyph(glyph, flags, RenderMode.NORMAL if antialiased else RenderMode.MONO)

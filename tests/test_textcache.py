@@ -79,3 +79,11 @@ def test_a_glyph_moved_by_whole_pixels_renders_the_same_bitmap_moved():
                 part = font._render_glyph(glyph, flags, RenderMode.NORMAL)
                 assert np.array_equal(np.array(part.buffer), at_whole[0])
                 assert (part.left + px // 64, part.top + py // 64) == at_whole[1:]
+
+
+def test_the_bitmaps_kept_are_bounded(monkeypatch):
+    textcache.clear()
+    expected = _pixels(_figure(), FigureCanvasAgg)
+    monkeypatch.setattr(textcache, "MAX_GLYPHS", 10)
+    assert np.array_equal(_pixels(_figure(), CachedCanvasAgg), expected)
+    assert 0 < len(textcache._GLYPHS) <= 10 < textcache.STATS["glyph_misses"]
