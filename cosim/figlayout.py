@@ -32,10 +32,12 @@ class _Unsupported(Exception):
 
 def _size(renderer, text, points):
     """``(width, height, descent)`` (pixels) of one line of plain ``text`` at ``points``, as
-    ``Text.get_window_extent`` measures it (a line is at least as high and deep as ``lp``)."""
+    ``Text.get_window_extent`` measured it before matplotlib 3.11 (a line at least as high and
+    deep as ``lp``): within a pixel of 3.11's, and what the case figures are laid out with (their
+    pixels stay those they were)."""
     if "$" in text or "\n" in text:
         raise _Unsupported(text)
-    key = (text, points, renderer.dpi)
+    key = (text, points, renderer.dpi, "lp")
     hit = _METRICS.get(key)
     if hit is None:
         from matplotlib.font_manager import FontProperties
@@ -44,6 +46,29 @@ def _size(renderer, text, points):
         w, h, d = renderer.get_text_width_height_descent(text, prop, ismath=False)
         _, lp_h, lp_d = renderer.get_text_width_height_descent("lp", prop, ismath=False)
         hit = _METRICS[key] = (w, max(h, lp_h), max(d, lp_d))
+    return hit
+
+
+def _font_size(renderer, text, points):
+    """``(width, height, descent)`` (pixels) of one line of plain ``text`` at ``points`` as
+    ``Text.get_window_extent`` measures it (matplotlib 3.11, ``Text._get_layout``): the line at
+    least as high and deep as the font's ascent and descent (:func:`cosim.textcache.font_height_metrics`)."""
+    if "$" in text or "\n" in text:
+        raise _Unsupported(text)
+    key = (text, points, renderer.dpi, "font")
+    hit = _METRICS.get(key)
+    if hit is None:
+        from matplotlib.font_manager import FontProperties
+
+        from cosim.textcache import font_height_metrics
+
+        prop = FontProperties(size=points)
+        w, h, d = renderer.get_text_width_height_descent(text, prop, ismath=False)
+        ascent, descent, _ = font_height_metrics(prop, renderer.dpi)
+        if ascent is None:
+            raise _Unsupported("a font without its height metrics")
+        a, d = max(h - d, ascent), max(d, descent)
+        hit = _METRICS[key] = (w, a + d, d)
     return hit
 
 
@@ -74,7 +99,7 @@ def _tick_labels(axis):
     return [(s, (p - tl) / (th - tl)) for s, p in zip(labels, tlocs) if s and tl - slack <= p <= th + slack]
 
 
-def _overhang(ax, renderer, px_per_pt):
+def _overhang(ax, renderer, px_per_pt, size=_size):
     """How far (pixels) the axes ``ax`` and its text reach beyond its cell of the grid on the
     left, right, bottom and top (negative: short of it, a colorbar narrowed to its aspect)."""
     from matplotlib import rcParams
@@ -104,22 +129,26 @@ def _overhang(ax, renderer, px_per_pt):
         across = 0.0
         if shown:
             labels = _tick_labels(axis)
-            sizes = [_size(renderer, s, points) for s, _ in labels]
+            sizes = [size(renderer, s, points) for s, _ in labels]
             if sizes:
                 across = tick + params.get("pad", rcParams[f"{name}tick.major.pad"]) * px_per_pt + max(
                     w if name == "y" else h for w, h, _ in sizes)
                 # the first and last labels, centred on their ticks, may pass the box's ends
-                for (_, frac), (w, h, _) in ((labels[0], sizes[0]), (labels[-1], sizes[-1])):
-                    half = (w if name == "x" else h) / 2.0
-                    reach[ends[0]] = max(reach[ends[0]], half - frac * along)
-                    reach[ends[1]] = max(reach[ends[1]], half - (1.0 - frac) * along)
+                for (_, frac), (w, h, d) in ((labels[0], sizes[0]), (labels[-1], sizes[-1])):
+                    low = high = (w if name == "x" else h) / 2.0
+                    if name == "y" and size is _font_size and rcParams["ytick.alignment"] == "center_baseline":
+                        # centred on half the ascent (Text._get_layout): the descent hangs below
+                        high = (h - d) / 2.0
+                        low = high + d
+                    reach[ends[0]] = max(reach[ends[0]], low - frac * along)
+                    reach[ends[1]] = max(reach[ends[1]], high - (1.0 - frac) * along)
         label = axis.get_label()
         if label.get_text():
             side = axis.get_label_position()
             if shown and side != shown[0]:
                 raise _Unsupported("an axis label away from its tick labels")
             # its height only: tight_layout leaves an axis label's (and a title's) length out
-            across += rcParams["axes.labelpad"] * px_per_pt + _size(renderer, label.get_text(),
+            across += rcParams["axes.labelpad"] * px_per_pt + size(renderer, label.get_text(),
                                                                    label.get_fontsize())[1]
             shown = [side]
         if shown:
@@ -134,28 +163,30 @@ def _overhang(ax, renderer, px_per_pt):
     titles = [ax.get_title(loc) for loc in ("center", "left", "right")]
     if any(titles):
         # on its baseline, titlepad above the axes: its descent hangs into the pad
-        sizes = [_size(renderer, s, ax.title.get_fontsize()) for s in titles if s]
+        sizes = [size(renderer, s, ax.title.get_fontsize()) for s in titles if s]
         reach["top"] = max(reach["top"], rcParams["axes.titlepad"] * px_per_pt + max(h - d for _, h, d in sizes))
     return {k: reach[k] - short[k] for k in short}
 
 
-def tight_margins(fig):
+def tight_margins(fig, font_heights=False):
     """The ``subplots_adjust`` arguments ``tight_layout`` would set on ``fig`` (see the module);
-    None when the figure is not one of the kinds this computes."""
+    None when the figure is not one of the kinds this computes.
+
+    ``font_heights``: text measured as matplotlib 3.11 does (:func:`_font_size`), which gives
+    ``tight_layout``'s margins to a few units in the last place; else as before 3.11 (within a
+    pixel of them), as the case figures are laid out."""
     from matplotlib import rcParams
 
     try:
-        return _margins(fig, rcParams)
+        return _margins(fig, rcParams, _font_size if font_heights else _size)
     except _Unsupported:
         return None
 
 
-def _margins(fig, rcParams):
-    if fig.legends or fig.texts or fig.get_suptitle() or fig.get_supxlabel() or fig.get_supylabel():
-        raise _Unsupported("text of the figure's own")
-    renderer = fig.canvas.get_renderer()
-    px_per_pt = fig.dpi / 72.0
-    rows = {}
+def _grid(fig):
+    """The figure's axes by cell ``(row, column)`` of its one grid, and the grid: one column of
+    rows (a row one axes, or one and its colorbar) or one row of axes, one in each column."""
+    cells = {}
     grid = None
     for ax in fig.axes:
         spec = ax.get_subplotspec()
@@ -164,40 +195,66 @@ def _margins(fig, rcParams):
         top = spec.get_topmost_subplotspec()
         if grid is None:
             grid = top.get_gridspec()
-        if top.get_gridspec() is not grid or grid.ncols != 1:
-            raise _Unsupported("not one column of axes")
-        rows.setdefault(top.rowspan.start, []).append(ax)
-    if grid is None or len(rows) != grid.nrows:
-        raise _Unsupported("an empty row")
+        if top.get_gridspec() is not grid:
+            raise _Unsupported("not one grid")
+        if len(top.rowspan) != 1 or len(top.colspan) != 1:
+            raise _Unsupported("an axes over several cells")
+        cells.setdefault((top.rowspan.start, top.colspan.start), []).append(ax)
+    if grid is None or len(cells) != grid.nrows * grid.ncols:
+        raise _Unsupported("an empty cell")
+    if grid.ncols > 1 and (grid.nrows > 1 or any(len(axes) > 1 for axes in cells.values())):
+        raise _Unsupported("not one column of axes, nor one row")
+    return cells, grid
+
+
+def _margins(fig, rcParams, size):
+    suptitle = fig._suptitle if fig.get_suptitle() else None
+    if fig.legends or [t for t in fig.texts if t is not suptitle] or fig.get_supxlabel() or fig.get_supylabel():
+        raise _Unsupported("text of the figure's own")
+    renderer = fig.canvas.get_renderer()
+    px_per_pt = fig.dpi / 72.0
+    cells, grid = _grid(fig)
     width_px, height_px = fig.get_size_inches() * fig.dpi
     pad = PAD * rcParams["font.size"] * px_per_pt
-    need = []
-    for r in range(grid.nrows):
-        axes = sorted(rows[r], key=lambda a: a.get_position().x0)
-        hangs = [_overhang(ax, renderer, px_per_pt) for ax in axes]
-        need.append({"left": hangs[0]["left"], "right": hangs[-1]["right"],
-                     "bottom": max(h["bottom"] for h in hangs), "top": max(h["top"] for h in hangs)})
-    left = (max(n["left"] for n in need) + pad) / width_px
-    right = 1.0 - (max(n["right"] for n in need) + pad) / width_px
-    top = 1.0 - (need[0]["top"] + pad) / height_px
-    bottom = (need[-1]["bottom"] + pad) / height_px
+    need = {}  # each cell's reach beyond it (pixels)
+    for cell, axes in cells.items():
+        axes = sorted(axes, key=lambda a: a.get_position().x0)
+        hangs = [_overhang(ax, renderer, px_per_pt, size) for ax in axes]
+        need[cell] = {"left": hangs[0]["left"], "right": hangs[-1]["right"],
+                      "bottom": max(h["bottom"] for h in hangs), "top": max(h["top"] for h in hangs)}
+    rows, cols = grid.nrows, grid.ncols
+    left = (max(need[r, 0]["left"] for r in range(rows)) + pad) / width_px
+    right = 1.0 - (max(need[r, cols - 1]["right"] for r in range(rows)) + pad) / width_px
+    above = max(need[0, c]["top"] for c in range(cols)) + pad
+    if suptitle is not None and suptitle.get_in_layout():
+        # tight_layout: the title's height and a pad more at the top
+        if suptitle.get_rotation() != 0:
+            raise _Unsupported("a turned title")
+        above += size(renderer, suptitle.get_text(), suptitle.get_fontsize())[1] + pad
+    top = 1.0 - above / height_px
+    bottom = (max(need[rows - 1, c]["bottom"] for c in range(cols)) + pad) / height_px
     out = {"left": left, "right": right, "top": top, "bottom": bottom}
-    n = grid.nrows
-    if n > 1:
-        gap = max(need[r]["bottom"] + need[r + 1]["top"] for r in range(n - 1)) + pad
-        mean_height = ((top - bottom) * height_px - (n - 1) * gap) / n
+    if rows > 1:
+        gap = max(need[r, 0]["bottom"] + need[r + 1, 0]["top"] for r in range(rows - 1)) + pad
+        mean_height = ((top - bottom) * height_px - (rows - 1) * gap) / rows
         if mean_height <= 0:
             raise _Unsupported("no room")
         out["hspace"] = gap / mean_height
+    if cols > 1:
+        gap = max(need[0, c]["right"] + need[0, c + 1]["left"] for c in range(cols - 1)) + pad
+        mean_width = ((right - left) * width_px - (cols - 1) * gap) / cols
+        if mean_width <= 0:
+            raise _Unsupported("no room")
+        out["wspace"] = gap / mean_width
     if not (0.0 < left < right < 1.0 and 0.0 < bottom < top < 1.0):
         raise _Unsupported("no room")
     return out
 
 
-def layout(fig):
-    """Set ``fig``'s margins as ``tight_layout`` would (:func:`tight_margins`), or call
-    ``tight_layout`` for a figure that function does not cover."""
-    margins = tight_margins(fig)
+def layout(fig, font_heights=False):
+    """Set ``fig``'s margins as ``tight_layout`` would (:func:`tight_margins`, ``font_heights``
+    as there), or call ``tight_layout`` for a figure that function does not cover."""
+    margins = tight_margins(fig, font_heights)
     if margins is None:
         fig.tight_layout()
     else:

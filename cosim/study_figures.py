@@ -41,7 +41,8 @@ def command_figure(out_dir, mte, records):
     """commands_<mte>.png in ``out_dir``: the attitude command of each level of MTE ``mte`` (the
     reference of each of ``records``' histories, rad, drawn in deg); the names written (none
     when no record has a history)."""
-    from cosim.figures import subplots, save_png
+    from cosim.figlayout import layout
+    from cosim.figures import save_png, subplots
     from cosim.mte import axis_of
 
     fig, ax = subplots(figsize=(8, 4), dpi=100)
@@ -58,7 +59,7 @@ def command_figure(out_dir, mte, records):
     ax.set_ylabel("attitude change (deg)")
     ax.grid(True, alpha=0.3)
     ax.legend()
-    fig.tight_layout()
+    layout(fig, font_heights=True)  # tight_layout's margins, from text metrics (cosim.figlayout)
     name = f"commands_{mte}.png"
     save_png(fig, Path(out_dir) / name)
     return [name]
@@ -77,6 +78,7 @@ def mte_figures(out_dir, records):
 def parameters_figure(out_dir, table, records):
     """parameters.png in ``out_dir``: both estimates of every finished case against its level;
     the names written (none without a finished case)."""
+    from cosim.figlayout import layout
     from cosim.figures import log_axes, save_png, subplots
 
     out = Path(out_dir)
@@ -98,7 +100,7 @@ def parameters_figure(out_dir, table, records):
         axes[3].set_yscale("log")
         log_axes(axes[3])
         fig.suptitle("solid: tracking-only estimate (published method); dashed: margin-constrained estimate", fontsize=9)
-        fig.tight_layout()
+        layout(fig, font_heights=True)  # tight_layout's margins, from text metrics (cosim.figlayout)
         save_png(fig, out / "parameters.png")
         names.append("parameters.png")
     return names

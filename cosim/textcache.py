@@ -33,7 +33,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg, get_hi
 from matplotlib.font_manager import fontManager, get_font
 from matplotlib.ft2font import RenderMode
 
-__all__ = ["CachedRendererAgg", "CachedCanvasAgg", "clear", "STATS", "MAX_GLYPHS"]
+__all__ = ["CachedRendererAgg", "CachedCanvasAgg", "font_height_metrics", "clear", "STATS", "MAX_GLYPHS"]
 
 _FONTS = {}  # font key: the font files matplotlib's lookup finds
 _SIZES = {}  # (font key, dpi, string, hinting flags): width, height, descent
@@ -78,6 +78,31 @@ def _font_key(prop):
     return key, paths
 
 
+def font_height_metrics(prop, dpi):
+    """``(ascent, descent, line_gap)`` (pixels) of the font of ``prop`` (a FontProperties) at
+    ``dpi``, as ``Text._get_layout`` (matplotlib 3.11) reads them from the font's OS/2 or hhea
+    table (a line of text is at least that high and deep); ``(None, None, None)`` for a font
+    with neither table. Kept per font and resolution."""
+    key, paths = _font_key(prop)
+    hit = _HEIGHTS.get((key, dpi))
+    if hit is None:
+        hit = (None, None, None)
+        font = get_font(paths)
+        for table_name, linegap_key, ascent_key, descent_key in (
+                ("OS/2", "sTypoLineGap", "sTypoAscender", "sTypoDescender"),
+                ("hhea", "lineGap", "ascent", "descent")):
+            table = font.get_sfnt_table(table_name)
+            if table is None:
+                continue
+            fontsize = prop.get_size_in_points()
+            units_per_em = font.get_sfnt_table("head")["unitsPerEm"]
+            scale = 1 / units_per_em * fontsize * dpi / 72  # text.py's order of operations
+            hit = (table[ascent_key] * scale, -table[descent_key] * scale, table[linegap_key] * scale)
+            break
+        _HEIGHTS[(key, dpi)] = hit
+    return hit
+
+
 class CachedRendererAgg(RendererAgg):
     """``RendererAgg`` whose text drawing and text metrics keep what they found (see the module)."""
 
@@ -91,27 +116,10 @@ class CachedRendererAgg(RendererAgg):
         return hit
 
     def _get_font_height_metrics(self, prop):
-        """``(ascent, descent, line gap)`` (pixels) of the font ``prop`` at this resolution, as
-        ``Text._get_layout`` (matplotlib 3.11) reads them from the font's tables when the
-        renderer has no such method: it asks for them once per text drawn."""
-        key, paths = _font_key(prop)
-        hit = _HEIGHTS.get((key, self.dpi))
-        if hit is None:
-            hit = (None, None, None)
-            font = get_font(paths)
-            for table_name, linegap_key, ascent_key, descent_key in (
-                    ("OS/2", "sTypoLineGap", "sTypoAscender", "sTypoDescender"),
-                    ("hhea", "lineGap", "ascent", "descent")):
-                table = font.get_sfnt_table(table_name)
-                if table is None:
-                    continue
-                fontsize = prop.get_size_in_points()
-                units_per_em = font.get_sfnt_table("head")["unitsPerEm"]
-                scale = 1 / units_per_em * fontsize * self.dpi / 72  # text.py's order of operations
-                hit = (table[ascent_key] * scale, -table[descent_key] * scale, table[linegap_key] * scale)
-                break
-            _HEIGHTS[(key, self.dpi)] = hit
-        return hit
+        """What ``Text._get_layout`` (matplotlib 3.11) asks a renderer for first (else it reads
+        the font's tables itself, for each text it lays out): :func:`font_height_metrics` at
+        this renderer's resolution, the figure's."""
+        return font_height_metrics(prop, self.dpi)
 
     def draw_text(self, gc, x, y, s, prop, angle, ismath=False, mtext=None):
         if ismath:

@@ -88,9 +88,59 @@ def test_what_it_does_not_cover_is_laid_out_by_tight_layout():
     ax2.plot([0, 1], [0, 1], label="a")
     ax2.set_ylabel("y (deg$^2$)")  # math text
     assert tight_margins(fig2) is None
-    fig3, (a3, b3) = figures.subplots(1, 2, figsize=(4, 3))  # side by side
+    fig3, _ = figures.subplots(2, 2, figsize=(4, 3))  # rows and columns
     assert tight_margins(fig3) is None
+    fig4, _ = figures.subplots(1, 2, figsize=(4, 3))
+    fig4.text(0.5, 0.5, "a note")  # text of the figure's own (a suptitle aside)
+    assert tight_margins(fig4) is None
     layout(fig2)  # tight_layout's own
     fig2.canvas.draw()
     assert matplotlib.rcParams["figure.subplot.left"] != fig2.subplotpars.left
     assert ax2.yaxis.label.get_window_extent().x0 >= 0
+
+
+def _command(amplitude):
+    # cosim.study_figures.command_figure's figure
+    fig, ax = figures.subplots(figsize=(8, 4), dpi=100)
+    t = np.linspace(0.0, 30.0, 3001)
+    for level in (1, 2, 3):
+        ax.plot(t, amplitude * level * np.sin(t / 5.0), label=f"level {level}")
+    ax.set_title("side-step: roll attitude command (inverse simulation)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("attitude change (deg)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def _parameters(scale):
+    # cosim.study_figures.parameters_figure's: a row of four axes under a title of the figure
+    fig, axes = figures.subplots(1, 4, figsize=(14, 3.8), dpi=100)
+    for j, (ax, label) in enumerate(zip(axes, ("Kp (-)", "TL (s)", "TI (s)", "cost J (deg^2)"))):
+        for i in range(3):
+            ax.plot([1, 2, 3], np.array([1.0, 2.0, 3.0]) * (i + 1) * scale ** j, "o-", color=f"C{i}", label=f"m{i} (tracking)")
+        ax.set_xlabel("level")
+        ax.set_xticks([1, 2, 3])
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=6)
+    axes[3].set_yscale("log")
+    figures.log_axes(axes[3])
+    fig.suptitle("solid: tracking-only estimate (published method); dashed: margin-constrained estimate", fontsize=9)
+    return fig
+
+
+@pytest.mark.parametrize("fig", [_command(1.0), _command(250.0), _parameters(10.0), _parameters(0.1)],
+                         ids=["command", "command-wide-labels", "parameters", "parameters-small"])
+def test_with_font_heights_the_margins_are_tight_layouts_to_the_last_digits(fig):
+    ours = tight_margins(fig, font_heights=True)
+    assert ours is not None
+    fig.tight_layout()
+    theirs = {k: getattr(fig.subplotpars, k) for k in ours}
+    assert ours == pytest.approx(theirs, rel=1e-12, abs=1e-14)
+    assert ("wspace" in ours) == (len(fig.axes) > 1)
+    # measured as before matplotlib 3.11 (the case figures' layout): within WITHIN_PX
+    before = tight_margins(fig)
+    assert before != pytest.approx(theirs, rel=1e-12, abs=1e-14)
+    w, h = fig.get_size_inches() * fig.dpi
+    assert all(abs(before[k] - theirs[k]) * (w if k in ("left", "right") else h) <= WITHIN_PX for k in ("left", "right", "top", "bottom"))
