@@ -8,10 +8,19 @@ font metrics: the strings come from each axis' locator and formatter (what the d
 label), their sizes from the renderer's text metrics (kept per string, size and resolution, so
 a process measures ``0.5`` once). :func:`tight_margins` adds them up the way ``tight_layout``
 does (matplotlib 3.10, ``_tight_layout._auto_adjust_subplotpars``: a pad of 1.08 font sizes
-round the figure and between rows) for the figures made here: axes stacked in one column,
-each row one axes or one axes and its colorbar, a legend inside or beside its axes. Anything
-else (an offset text, labelled minor ticks, math text, a several-line label, text of the
-figure's own, another arrangement) is laid out by ``tight_layout`` itself.
+round the figure and between rows and columns) for the figures made here: axes stacked in one
+column, each row one axes or one axes and its colorbar, or one row of axes; a legend inside or
+beside its axes; a title of the figure's own (``suptitle``). Anything else (an offset text,
+labelled minor ticks, math text, a several-line label, other text of the figure's own,
+another arrangement) is laid out by ``tight_layout`` itself.
+
+Text is measured one of two ways. With ``font_heights`` (matplotlib 3.11's measure: a line is
+at least as high and deep as its font's ascent and descent, a y tick label is centred on half
+its ascent) the margins are ``tight_layout``'s to the last digits or so (the study's command
+and parameters figures, whose pixels are then those ``tight_layout`` gives). Without it, as
+before 3.11 (at least as high and deep as ``lp``, every label centred on its tick): within 3
+pixels of them, the measure the case figures were laid out with, kept so that their pixels stay
+what they were (the next change of their pixels can take the other measure).
 """
 
 from __future__ import annotations
