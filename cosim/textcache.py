@@ -26,6 +26,7 @@ else (math text, TeX) is matplotlib's own drawing.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import matplotlib
@@ -71,7 +72,8 @@ def _font_key(prop):
     files: ``FontProperties.__hash__``'s values (its family list as a tuple) and the settings."""
     rc = dict.__getitem__  # the stored value, without RcParams' checks
     key = (tuple(tuple(v) if isinstance(v, list) else v for v in prop.__dict__.values()),
-           tuple(tuple(v) if isinstance(v, list) else v for v in (rc(matplotlib.rcParams, k) for k in _RC_KEYS)))
+           tuple(tuple(v) if isinstance(v, list) else v for v in (rc(matplotlib.rcParams, k) for k in _RC_KEYS)),
+           threading.get_ident())  # as matplotlib's get_font: a thread's fonts are its own
     paths = _FONTS.get(key)
     if paths is None:
         paths = _FONTS[key] = fontManager._find_fonts_by_props(prop)
