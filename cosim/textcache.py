@@ -26,6 +26,7 @@ else (math text, TeX) is matplotlib's own drawing.
 from __future__ import annotations
 
 import math
+import os
 import threading
 
 import numpy as np
@@ -156,7 +157,7 @@ class CachedRendererAgg(RendererAgg):
             py = round(0x40 * (height - y + dx * sin + dy * cos))  # FreeType's y is upwards
             wx, fx = divmod(px, 0x40)
             wy, fy = divmod(py, 0x40)
-            gkey = (ft_object, size, dpi, glyph, flags, antialiased, mkey, fx, fy)
+            gkey = (fkey, ft_object.fname, dpi, glyph, flags, antialiased, mkey, fx, fy)  # fkey: its size
             hit = _GLYPHS.get(gkey)
             if hit is None:
                 STATS["glyph_misses"] += 1
@@ -174,6 +175,23 @@ class CachedRendererAgg(RendererAgg):
             buffer, left, top = hit
             # draw_text_image's y is downwards & the bitmap's bottom side
             draw(buffer, left + wx, int(height) - (top + wy) + buffer.shape[0], 0, gc)
+
+
+def _fonts_of_its_own():
+    """In a forked child: forget the fonts open (matplotlib's, and the layouts here that name
+    them), so that the child opens its own. An open FT2Font reads its glyphs from its file as
+    they are drawn (seek, then read), and a forked child shares the file's offset with its parent:
+    two processes drawing at once from one open font read each other's glyphs (FreeType then
+    fails, "too many hints", or draws a wrong glyph). The bitmaps kept stay (they name their
+    font by its file)."""
+    from matplotlib import font_manager, mathtext
+
+    _LAYOUTS.clear()
+    font_manager._get_font.cache_clear()
+    mathtext.MathTextParser._parse_cached.cache_clear()  # its glyphs name their fonts too
+
+
+os.register_at_fork(after_in_child=_fonts_of_its_own)
 
 
 class CachedCanvasAgg(FigureCanvasAgg):

@@ -87,3 +87,24 @@ def test_the_bitmaps_kept_are_bounded(monkeypatch):
     monkeypatch.setattr(textcache, "MAX_GLYPHS", 10)
     assert np.array_equal(_pixels(_figure(), CachedCanvasAgg), expected)
     assert 0 < len(textcache._GLYPHS) <= 10 < textcache.STATS["glyph_misses"]
+
+
+def test_a_forked_child_opens_fonts_of_its_own():
+    """A child sharing its parent's open font file would share its file offset (glyphs are read
+    as drawn): after a fork the fonts are opened again, and the child draws the same pixels."""
+    import os
+
+    expected = _pixels(_figure(), CachedCanvasAgg)
+    paths = fontManager._find_fonts_by_props(FontProperties(size=10))
+    parent = get_font(paths)  # held: a new font cannot take its place
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        same = np.array_equal(_pixels(_figure(), CachedCanvasAgg), expected)
+        os.write(write, b"%d %d" % (get_font(paths) is not parent, same))
+        os._exit(0)
+    os.close(write)
+    with os.fdopen(read, "rb") as f:
+        said = f.read()
+    os.waitpid(pid, 0)
+    assert said == b"1 1"
