@@ -217,7 +217,7 @@ def _grid(fig):
 
 
 def _margins(fig, rcParams, size):
-    suptitle = fig._suptitle if fig.get_suptitle() else None
+    suptitle = fig._suptitle if fig.get_suptitle() else None  # house: allow matplotlib-suptitle
     if fig.legends or [t for t in fig.texts if t is not suptitle] or fig.get_supxlabel() or fig.get_supylabel():
         raise _Unsupported("text of the figure's own")
     renderer = fig.canvas.get_renderer()

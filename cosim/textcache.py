@@ -77,7 +77,7 @@ def _font_key(prop):
            threading.get_ident())  # as matplotlib's get_font: a thread's fonts are its own
     paths = _FONTS.get(key)
     if paths is None:
-        paths = _FONTS[key] = fontManager._find_fonts_by_props(prop)
+        paths = _FONTS[key] = fontManager._find_fonts_by_props(prop)  # house: allow matplotlib-glyphs
     return key, paths
 
 
@@ -141,7 +141,7 @@ class CachedRendererAgg(RendererAgg):
             font.clear()
             font.set_size(size, dpi)
             items = _LAYOUTS[key] = [(item.ft_object, item.glyph_index, item.x, item.y) for item in
-                                     font._layout(s, flags=flags, features=features, language=language)]
+                                     font._layout(s, flags=flags, features=features, language=language)]  # house: allow matplotlib-glyphs
         else:
             STATS["layout_hits"] += 1
         # as RendererAgg._draw_text_glyphs_and_boxes (no slant, no extension)
@@ -164,8 +164,8 @@ class CachedRendererAgg(RendererAgg):
                 if len(_GLYPHS) >= MAX_GLYPHS:
                     _GLYPHS.clear()
                 ft_object.set_size(size, dpi)
-                ft_object._set_transform(matrix, [fx, fy])
-                bitmap = ft_object._render_glyph(glyph, flags, RenderMode.NORMAL if antialiased else RenderMode.MONO)
+                ft_object._set_transform(matrix, [fx, fy])  # house: allow matplotlib-glyphs
+                bitmap = ft_object._render_glyph(glyph, flags, RenderMode.NORMAL if antialiased else RenderMode.MONO)  # house: allow matplotlib-glyphs
                 buffer = np.array(bitmap.buffer, copy=True)
                 if not antialiased:
                     buffer *= 0xff
@@ -187,8 +187,8 @@ def _fonts_of_its_own():
     from matplotlib import font_manager, mathtext
 
     _LAYOUTS.clear()
-    font_manager._get_font.cache_clear()
-    mathtext.MathTextParser._parse_cached.cache_clear()  # its glyphs name their fonts too
+    font_manager._get_font.cache_clear()  # house: allow matplotlib-font-reopen
+    mathtext.MathTextParser._parse_cached.cache_clear()  # its glyphs name their fonts too  # house: allow matplotlib-font-reopen
 
 
 os.register_at_fork(after_in_child=_fonts_of_its_own)

@@ -31,6 +31,14 @@ ALLOWED = {
     "libcosimpy-start-time": "libcosimpy 0.0.6's CosimExecution.from_step_size starts every execution at 0; "
                              "another start time needs libcosim's cosim_execution_create through "
                              "libcosimpy._internal and the class's own construction key (cosim/libcosim.py)",
+    "matplotlib-glyphs": "matplotlib 3.11's Agg renderer draws text through FT2Font._layout, _set_transform and "
+                         "_render_glyph after fontManager._find_fonts_by_props, with no public way to the glyphs: "
+                         "cosim/textcache.py does what it does, keeping the results (one place)",
+    "matplotlib-font-reopen": "a forked child must open matplotlib's fonts anew (an open font's file offset is "
+                              "shared with the parent): only its private caches (_get_font, "
+                              "MathTextParser._parse_cached) hold them (cosim/textcache.py)",
+    "matplotlib-suptitle": "Figure has no public accessor of its suptitle's Text, which tight_layout measures "
+                           "(cosim/figlayout.py)",
 }
 
 _REFLECTION = {"getattr", "setattr", "hasattr", "delattr"}
