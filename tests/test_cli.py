@@ -72,6 +72,7 @@ def test_not_an_fmu(tmp_path):
     assert_clean_error(run("fit", "--fmu", empty, "--reference", DEMO), "no modelDescription.xml")
 
 
+@pytest.mark.slow  # command-line processes, 1.4-1.5 s
 def test_unknown_input_and_output_list_the_existing_ones(pitch_fmu):
     assert_clean_error(run("fit", "--fmu", pitch_fmu, "--reference", DEMO, "--input", "nope"), "'nope'", "inputs are: u")
     assert_clean_error(run("fit", "--fmu", pitch_fmu, "--reference", DEMO, "--output", "nope"), "'nope'", "outputs are: theta")
@@ -99,6 +100,7 @@ def test_bad_bounds(pitch_fmu):
     assert_clean_error(run("fit", "--fmu", pitch_fmu, "--reference", DEMO, "--bounds", "Kp=0.3:0.1"), "Kp", "must be below")
 
 
+@pytest.mark.slow  # command-line processes, 1.4-1.5 s
 def test_real_process_exit_status(tmp_path):
     # the installed console entry point, in its own process
     proc = subprocess.run(

@@ -74,6 +74,7 @@ def test_help_loads_nothing_heavy(path):
     assert got["heavy"] == []
 
 
+@pytest.mark.slow  # a command-line process that loads the library, 2 s
 def test_running_a_command_loads_the_library(tmp_path):
     # the probe sees the library when a command runs: `cosim mte` computes with numpy and
     # plots with matplotlib inside its body

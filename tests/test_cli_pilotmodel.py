@@ -11,6 +11,7 @@ from cosim.reference import load_csv
 from tests.test_cli import DEMO, assert_clean_error, run
 
 
+@pytest.mark.slow  # command-line processes, 1.6-2.3 s
 def test_from_reproduces_a_fit_bit_for_bit(tmp_path, pitch_fmu):
     first, again = tmp_path / "first", tmp_path / "again"
     r = run("fit", "--fmu", pitch_fmu, "--reference", DEMO, "--splits", "Kp=2,TL=1,TI=2", "--fix", "TN=0.08",
@@ -86,6 +87,7 @@ def test_a_constant_command_and_bound_limited_optimum_are_said(tmp_path, pitch_f
     assert "warning: the command does not vary" in r.output
 
 
+@pytest.mark.slow  # command-line processes, 1.6-2.3 s
 def test_progress_in_a_log_and_resume_says_what_it_reused(tmp_path, pitch_fmu):
     out = tmp_path / "out"
     assert run("fit", "--fmu", pitch_fmu, "--reference", DEMO, "--splits", 1, "--out", out).exit_code == 0

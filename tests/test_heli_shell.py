@@ -53,6 +53,7 @@ def _numba_math(x, y, two):
     return out
 
 
+@pytest.mark.slow  # millions of samples, 1 s
 def test_numba_math_functions_are_cpythons_and_a_constant_square_is_not():
     """sin, cos, atan2, asin, tanh, sqrt and pow with a run-time exponent are CPython's bits (both
     the C library's); ``x ** 2.0`` with a constant exponent numba turns into ``x * x``, which is not
@@ -89,6 +90,7 @@ def test_segment_is_bisect_right(heli):
             assert inside and j == bisect.bisect_right(xs, v) - 1, v
 
 
+@pytest.mark.slow  # hundreds of thousands of inflow solves, 2.7 s
 def test_vrs_kernels_equal_the_python_inflow_bit_for_bit():
     """The vortex-ring inflow, its bracketed solve and their parts, over the region and around it."""
     rng = np.random.default_rng(2)

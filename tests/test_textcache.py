@@ -34,7 +34,7 @@ def _pixels(fig, canvas):
     return np.asarray(fig.canvas.buffer_rgba()).copy()
 
 
-@pytest.mark.parametrize("shift", [0.0, 0.013, 0.37])
+@pytest.mark.parametrize("shift", [0.0, pytest.param(0.013, marks=pytest.mark.slow), pytest.param(0.37, marks=pytest.mark.slow)])
 def test_cached_text_is_matplotlibs_pixels(shift):
     textcache.clear()
     first = _figure(0.21)  # fills the caches at other positions
