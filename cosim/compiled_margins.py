@@ -26,6 +26,21 @@ _TWO_PI = 2.0 * math.pi
 _LN10 = math.log(10.0)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _unwrapped(d, total, jumped):
+    """numpy.unwrap's running correction after a step ``d`` of the raw angle: ``(total, jumped)``
+    (0 before the first jump)."""
+    if not (abs(d) < _PI):
+        # np.mod(d - -pi, 2 pi) + -pi: numba's float % is Python's (LLVM frem, C fmod's
+        # rule, then the divisor's sign), which is numpy's npy_divmod
+        ddmod = (d - -_PI) % _TWO_PI + -_PI
+        if ddmod == -_PI and d > 0.0:
+            ddmod = _PI
+        total = ddmod - d if not jumped else total + (ddmod - d)
+        jumped = True
+    return total, jumped
+
+
 @numba.njit(cache=True, nogil=True)
 def _scan(raw, lm, phase, k, falls, crossings):
     n = raw.shape[0]
@@ -34,15 +49,7 @@ def _scan(raw, lm, phase, k, falls, crossings):
     total = 0.0
     jumped = False
     for i in range(1, n):
-        d = raw[i] - raw[i - 1]
-        if not (abs(d) < _PI):
-            # np.mod(d - -pi, 2 pi) + -pi: numba's float % is Python's (LLVM frem, C fmod's
-            # rule, then the divisor's sign), which is numpy's npy_divmod
-            ddmod = (d - -_PI) % _TWO_PI + -_PI
-            if ddmod == -_PI and d > 0.0:
-                ddmod = _PI
-            total = ddmod - d if not jumped else total + (ddmod - d)
-            jumped = True
+        total, jumped = _unwrapped(raw[i] - raw[i - 1], total, jumped)
         phase[i] = raw[i] + total
     for i in range(n):
         k[i] = np.floor((phase[i] + _PI) / _TWO_PI)
@@ -97,13 +104,7 @@ def _one(raw, lm, deg_per_rad, ln10):
     best, i_pm, f_pm = np.inf, -1, 0.0
     gm_best, i_gm, f_gm = np.inf, -1, 0.0
     for i in range(1, raw.shape[0]):
-        d = raw[i] - raw[i - 1]
-        if not (abs(d) < _PI):
-            ddmod = (d - -_PI) % _TWO_PI + -_PI
-            if ddmod == -_PI and d > 0.0:
-                ddmod = _PI
-            total = ddmod - d if not jumped else total + (ddmod - d)
-            jumped = True
+        total, jumped = _unwrapped(raw[i] - raw[i - 1], total, jumped)
         p1 = raw[i] + total
         k1 = np.floor((p1 + _PI) / _TWO_PI)
         l0, l1 = lm[i - 1], lm[i]

@@ -4,7 +4,7 @@ A fit makes the coefficients of tens of thousands of pilots, each about twenty m
 of Python (range checks, three closed forms, four small arrays and a matrix product). Here
 :func:`coefficients` does :func:`cosim.pilot.loop_coefficients`' operations on the same
 numbers in the same order (its range tests, :func:`cosim.pilot.delay_taps`, the closed forms
-of ``_phi_gamma_of``, libm's ``exp`` and ``expm1``, which numba calls as Python does). The one
+of :func:`cosim.pilot.phi_gamma_of` (compiled as it is), libm's ``exp`` and ``expm1``, which numba calls as Python does). The one
 product, ``B_old = Phi((1-f)h) Gamma(fh)``, is numpy's ``@`` of a 2 x 2 by a 2 x 1 matrix,
 which numpy hands to its BLAS as ``cblas_dgemv(ColMajor, Trans, 2, 2, 1, A, 2, x, 1, 0, y,
 1)`` (numpy's ``matmul.c.src``, ``gemv``): its kernel rounds as it rounds (it fuses the
@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from cosim.fmi_address import c_call
-from cosim.pilot import loop_coefficients, loop_ranges
+from cosim.pilot import loop_coefficients, loop_ranges, phi_gamma_of
 
 __all__ = ["coefficients", "numpy_gemv", "ranges", "agrees", "COEFFICIENTS"]
 
@@ -92,16 +92,8 @@ def ranges():
     return np.array(lows), np.array(exclusive, dtype=np.bool_), np.array(highs)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _phi_gamma_of(a, b, c, b1, b2, t):
-    """:func:`cosim.pilot._phi_gamma_of`, operation for operation."""
-    ea, ec = math.exp(a * t), math.exp(c * t)
-    x = (a - c) * t
-    d = t * ec * (math.expm1(x) / x if x != 0.0 else 1.0)
-    em_a, em_c = math.expm1(a * t), math.expm1(c * t)
-    g2 = b2 * em_c / c
-    g1 = b1 * em_a / a + (b * b2 / a) * (d - em_c / c)
-    return ea, b * d, ec, g1, g2
+# the pilot's closed forms themselves, compiled: one home for their operations
+_phi_gamma_of = numba.njit(cache=True, nogil=True, inline="always")(phi_gamma_of)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -39,46 +39,48 @@ class _Unsupported(Exception):
     """The figure needs ``tight_layout`` itself."""
 
 
+def _kept(renderer, text, points, kind, measure):
+    """``measure(renderer, text, FontProperties of points)`` kept per string, size, resolution
+    and ``kind`` of measure; plain one-line text only."""
+    if "$" in text or "\n" in text:
+        raise _Unsupported(text)
+    key = (text, points, renderer.dpi, kind)
+    hit = _METRICS.get(key)
+    if hit is None:
+        from matplotlib.font_manager import FontProperties
+
+        hit = _METRICS[key] = measure(renderer, text, FontProperties(size=points))
+    return hit
+
+
 def _size(renderer, text, points):
     """``(width, height, descent)`` (pixels) of one line of plain ``text`` at ``points``, as
     ``Text.get_window_extent`` measured it before matplotlib 3.11 (a line at least as high and
     deep as ``lp``): within a pixel of 3.11's, and what the case figures are laid out with (their
     pixels stay those they were)."""
-    if "$" in text or "\n" in text:
-        raise _Unsupported(text)
-    key = (text, points, renderer.dpi, "lp")
-    hit = _METRICS.get(key)
-    if hit is None:
-        from matplotlib.font_manager import FontProperties
-
-        prop = FontProperties(size=points)
+    def measure(renderer, text, prop):
         w, h, d = renderer.get_text_width_height_descent(text, prop, ismath=False)
         _, lp_h, lp_d = renderer.get_text_width_height_descent("lp", prop, ismath=False)
-        hit = _METRICS[key] = (w, max(h, lp_h), max(d, lp_d))
-    return hit
+        return w, max(h, lp_h), max(d, lp_d)
+
+    return _kept(renderer, text, points, "lp", measure)
 
 
 def _font_size(renderer, text, points):
     """``(width, height, descent)`` (pixels) of one line of plain ``text`` at ``points`` as
     ``Text.get_window_extent`` measures it (matplotlib 3.11, ``Text._get_layout``): the line at
     least as high and deep as the font's ascent and descent (:func:`cosim.textcache.font_height_metrics`)."""
-    if "$" in text or "\n" in text:
-        raise _Unsupported(text)
-    key = (text, points, renderer.dpi, "font")
-    hit = _METRICS.get(key)
-    if hit is None:
-        from matplotlib.font_manager import FontProperties
-
+    def measure(renderer, text, prop):
         from cosim.textcache import font_height_metrics
 
-        prop = FontProperties(size=points)
         w, h, d = renderer.get_text_width_height_descent(text, prop, ismath=False)
         ascent, descent, _ = font_height_metrics(prop, renderer.dpi)
         if ascent is None:
             raise _Unsupported("a font without its height metrics")
         a, d = max(h - d, ascent), max(d, descent)
-        hit = _METRICS[key] = (w, a + d, d)
-    return hit
+        return w, a + d, d
+
+    return _kept(renderer, text, points, "font", measure)
 
 
 def _points(name):

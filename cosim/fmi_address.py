@@ -27,43 +27,44 @@ def address(dll, name):
     return ctypes.cast(getattr(dll, name), ctypes.c_void_p).value
 
 
+def _typed(function, args):
+    """Whether ``function`` is an integer address and ``args`` a tuple of integers and floats."""
+    return (isinstance(function, types.Integer) and isinstance(args, types.BaseTuple)
+            and all(isinstance(t, (types.Integer, types.Float)) for t in args.types))
+
+
+def _call_at(context, builder, signature, llargs, returns):
+    """The call of the C function at the address in ``llargs`` with the tuple's values, its
+    LLVM type made from the tuple's numba types and ``returns``."""
+    address_value, packed = llargs
+    arg_types = signature.args[1].types
+    values = cgutils.unpack_tuple(builder, packed, len(arg_types))
+    fnty = ir.FunctionType(returns, [context.get_value_type(t) for t in arg_types])
+    return builder.call(builder.inttoptr(address_value, fnty.as_pointer()), values)
+
+
 @intrinsic
 def fmi_call(typingctx, function, args):
     """``function(*args)`` in compiled code: ``function`` an integer address, ``args`` a tuple
     of integers and floats whose numba types are the C function's argument types (see the
     module); returns the ``int32`` status."""
-    if not isinstance(function, types.Integer) or not isinstance(args, types.BaseTuple):
+    if not _typed(function, args):
         return None
-    if not all(isinstance(t, (types.Integer, types.Float)) for t in args.types):
-        return None
-    sig = types.int32(function, args)
 
     def codegen(context, builder, signature, llargs):
-        address_value, packed = llargs
-        arg_types = signature.args[1].types
-        values = cgutils.unpack_tuple(builder, packed, len(arg_types))
-        fnty = ir.FunctionType(ir.IntType(32), [context.get_value_type(t) for t in arg_types])
-        fn = builder.inttoptr(address_value, fnty.as_pointer())
-        return builder.call(fn, values)
+        return _call_at(context, builder, signature, llargs, ir.IntType(32))
 
-    return sig, codegen
+    return types.int32(function, args), codegen
 
 
 @intrinsic
 def c_call(typingctx, function, args):
     """:func:`fmi_call` of a C function that returns nothing (``void``), e.g. a BLAS routine."""
-    if not isinstance(function, types.Integer) or not isinstance(args, types.BaseTuple):
+    if not _typed(function, args):
         return None
-    if not all(isinstance(t, (types.Integer, types.Float)) for t in args.types):
-        return None
-    sig = types.none(function, args)
 
     def codegen(context, builder, signature, llargs):
-        address_value, packed = llargs
-        arg_types = signature.args[1].types
-        values = cgutils.unpack_tuple(builder, packed, len(arg_types))
-        fnty = ir.FunctionType(ir.VoidType(), [context.get_value_type(t) for t in arg_types])
-        builder.call(builder.inttoptr(address_value, fnty.as_pointer()), values)
+        _call_at(context, builder, signature, llargs, ir.VoidType())
         return context.get_dummy_value()
 
-    return sig, codegen
+    return types.none(function, args), codegen

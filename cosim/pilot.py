@@ -77,6 +77,7 @@ __all__ = [
     "delay_taps",
     "loop_coefficients",
     "loop_ranges",
+    "phi_gamma_of",
 ]
 
 
@@ -138,14 +139,15 @@ def _phi_gamma(A, B, t):
     ``x = (a - c) t`` (exact also for ``TI = TN``), and ``Gamma = A^-1 (Phi - I) B``. A fit
     builds a pilot for every simulation, and this is twenty times cheaper than ``expm``.
     """
-    ea, bd, ec, g1, g2 = _phi_gamma_of(float(A[0, 0]), float(A[0, 1]), float(A[1, 1]), float(B[0, 0]),
+    ea, bd, ec, g1, g2 = phi_gamma_of(float(A[0, 0]), float(A[0, 1]), float(A[1, 1]), float(B[0, 0]),
                                        float(B[1, 0]), t)
     return np.array([[ea, bd], [0.0, ec]]), np.array([[g1], [g2]])
 
 
-def _phi_gamma_of(a, b, c, b1, b2, t):
-    """:func:`_phi_gamma` on plain floats: ``A = [[a, b], [0, c]]``, ``B = [[b1], [b2]]``;
-    returns ``(Phi[0,0], Phi[0,1], Phi[1,1], Gamma[0], Gamma[1])``."""
+def phi_gamma_of(a, b, c, b1, b2, t):
+    """:func:`_phi_gamma` on plain floats: ``A = [[a, b], [0, c]]``, ``B = [[b1], [b2]]``; returns
+    ``(Phi[0,0], Phi[0,1], Phi[1,1], Gamma[0], Gamma[1])``. :mod:`cosim.compiled_pilot` compiles
+    this function as it is."""
     ea, ec = math.exp(a * t), math.exp(c * t)
     x = (a - c) * t
     d = t * ec * (math.expm1(x) / x if x != 0.0 else 1.0)
@@ -168,9 +170,9 @@ def zoh_delay_coefficients(Kp, TL_s, TI_s, tau_s, TN_s, step_s):
     # rational_part_ss's A and B as floats (the same operations), for the closed form
     r = TL_s / TI_s
     a, b, c, b1, b2 = -1.0 / TN_s, Kp * (1.0 - r) / TN_s, -1.0 / TI_s, Kp * r / TN_s, 1.0 / TI_s
-    ea, bd, ec, _, _ = _phi_gamma_of(a, b, c, b1, b2, step_s)
-    _, _, _, g1, g2 = _phi_gamma_of(a, b, c, b1, b2, f * step_s)
-    ra, rbd, rc, rg1, rg2 = _phi_gamma_of(a, b, c, b1, b2, (1.0 - f) * step_s)
+    ea, bd, ec, _, _ = phi_gamma_of(a, b, c, b1, b2, step_s)
+    _, _, _, g1, g2 = phi_gamma_of(a, b, c, b1, b2, f * step_s)
+    ra, rbd, rc, rg1, rg2 = phi_gamma_of(a, b, c, b1, b2, (1.0 - f) * step_s)
     Ad = np.array([[ea, bd], [0.0, ec]])
     B_old = np.array([[ra, rbd], [0.0, rc]]) @ np.array([[g1], [g2]])
     return Ad, B_old, np.array([[rg1], [rg2]]), np.array([[1.0, 0.0]]), m, f
@@ -253,9 +255,9 @@ def loop_coefficients(Kp, TL_s, TI_s, tau_s=_PILOT.tau_s, TN_s=_PILOT.TN_s, step
     m, f = delay_taps(tau_s, step_s)
     r = TL_s / TI_s
     a, b, c, b1, b2 = -1.0 / TN_s, Kp * (1.0 - r) / TN_s, -1.0 / TI_s, Kp * r / TN_s, 1.0 / TI_s
-    ea, bd, ec, _, _ = _phi_gamma_of(a, b, c, b1, b2, step_s)
-    _, _, _, g1, g2 = _phi_gamma_of(a, b, c, b1, b2, f * step_s)
-    ra, rbd, rc, rg1, rg2 = _phi_gamma_of(a, b, c, b1, b2, (1.0 - f) * step_s)
+    ea, bd, ec, _, _ = phi_gamma_of(a, b, c, b1, b2, step_s)
+    _, _, _, g1, g2 = phi_gamma_of(a, b, c, b1, b2, f * step_s)
+    ra, rbd, rc, rg1, rg2 = phi_gamma_of(a, b, c, b1, b2, (1.0 - f) * step_s)
     B_old = np.array([[ra, rbd], [0.0, rc]]) @ np.array([[g1], [g2]])
     return np.array((ea, bd, 0.0, ec)), B_old.ravel(), np.array((rg1, rg2)), m
 
